@@ -1,0 +1,13 @@
+# The adaptive controller's parameter estimates after a control step.
+# header.stamp: the time of the control step.
+std_msgs/Header header
+# Estimates beta_0..beta_3 of the unknown-moment basis weights, N*m.
+float64[4] beta
+# Inertia ratio Lambda = J_bar / J_nom (dimensionless).
+float64 inertia_ratio
+# Inertia estimate J_bar = Lambda * J_nom in kg*m^2.
+float64 inertia
+# True when adaptation is enabled.
+bool adapting
+# True when |e| was inside the deadband, so no update was made this step.
+bool in_deadband
