@@ -34,6 +34,6 @@ if [ -f "$WDM_ROOT/ros2_ws/install/setup.bash" ]; then
     # shellcheck disable=SC1091
     source "$WDM_ROOT/ros2_ws/install/setup.bash"
 else
-    echo "scripts/env.sh: workspace not built ($WDM_ROOT/ros2_ws/install missing); run 'bash scripts/setup.sh'." >&2
+    [ -n "${WDM_ENV_QUIET:-}" ] || echo "scripts/env.sh: workspace not built ($WDM_ROOT/ros2_ws/install missing); run 'bash scripts/setup.sh'." >&2
 fi
 unset _wdm_env_root
