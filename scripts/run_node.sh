@@ -12,8 +12,10 @@ if [ $# -lt 2 ]; then
 fi
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 if [ "${WDM_ROOT:-}" != "$ROOT" ] || [ -z "${AMENT_PREFIX_PATH:-}" ]; then
+    set +u
     # shellcheck disable=SC1091
     source "$ROOT/scripts/env.sh"
+    set -u
 fi
 pkg="$1"; exe="$2"; shift 2
 if command -v ros2 >/dev/null 2>&1 && [ -z "${WDM_NO_ROS2CLI:-}" ]; then

@@ -21,6 +21,14 @@ fail() { printf '[setup] FAILED: %s\n[setup] What to do: %s\n' "$1" "$2" >&2; ex
 
 hash_files() { cat "$@" | sha256sum | cut -d' ' -f1; }
 
+# pip, with its output kept in .venv/pip-install.log and shown only on failure.
+pip_logged() {
+    if ! "$VENV/bin/python" -m pip "$@" > "$VENV/pip-install.log" 2>&1; then
+        grep -v '^WARNING: Location' "$VENV/pip-install.log" | tail -n 25 >&2
+        return 1
+    fi
+}
+
 VENV="$ROOT/.venv"
 if [ -f /opt/ros/jazzy/setup.bash ]; then
     MODE=system
@@ -59,11 +67,11 @@ if [ $FORCE = 1 ] || [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$REQ_HASH" ]; 
     say "installing pinned Python packages into .venv (a minute on a cold pip cache)"
     "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null 2>&1 || true
     if [ $MODE = system ]; then
-        "$VENV/bin/python" -m pip install -q -r requirements/system-ros.txt \
+        pip_logged install -r requirements/system-ros.txt \
             || fail "pip could not install requirements/system-ros.txt" \
                     "if the messages above show connection errors the package index is unreachable: check the network or set PIP_INDEX_URL, then rerun"
     else
-        "$VENV/bin/python" -m pip install -q -r requirements/venv.txt -c requirements/constraints.txt \
+        pip_logged install -r requirements/venv.txt -c requirements/constraints.txt \
             || fail "pip could not install ROS 2 Jazzy and the project's packages (requirements/venv.txt)" \
                     "if the messages above show connection errors the package index is unreachable: check the network or set PIP_INDEX_URL, then rerun; a 'no matching distribution' error means this Python/platform has no wheels"
     fi
@@ -97,7 +105,9 @@ command -v c++ >/dev/null || command -v g++ >/dev/null || fail "no C/C++ compile
 
 # ---- 4. colcon build ---------------------------------------------------------
 # shellcheck disable=SC1091
+set +u  # ROS and colcon setup files read unset variables
 WDM_ENV_QUIET=1 source "$ROOT/scripts/env.sh" || fail "scripts/env.sh could not set up ROS" "see the message above"
+set -u
 command -v colcon >/dev/null || fail "colcon not found" "MODE=$MODE: $([ $MODE = system ] && echo 'sudo apt install ros-dev-tools' || echo 'rerun with --force')"
 
 SRC_HASH=$( (find ros2_ws/src -type f ! -path '*/__pycache__/*' ! -name '*.pyc' -print0 | sort -z | xargs -0 sha256sum; echo "$MODE") | sha256sum | cut -d' ' -f1)
@@ -109,6 +119,6 @@ else
     ( cd ros2_ws && colcon build --symlink-install --event-handlers console_direct- ) > "$ROOT/ros2_ws/.colcon-build.log" 2>&1 \
         || { tail -n 40 "$ROOT/ros2_ws/.colcon-build.log" >&2; fail "colcon build failed (log: ros2_ws/.colcon-build.log)" "read the error above; a CMake 'non-existent path' error means the export fix did not apply: rerun with --force"; }
     echo "$SRC_HASH" > "$BSTAMP"
-    say "built: $(ls ros2_ws/install | grep -v '\.' | tr '\n' ' ')"
+    say "built: $(cd ros2_ws/install && ls -d */ | tr -d / | tr '\n' ' ')"
 fi
 say "done. In a new shell: source scripts/env.sh"

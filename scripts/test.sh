@@ -7,8 +7,10 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 bash scripts/setup.sh
+set +u
 # shellcheck disable=SC1091
 source scripts/env.sh
+set -u
 # A private DDS domain for this run, so parallel runs on one host do not cross-talk.
 export WDM_TEST_DOMAIN_ID="${WDM_TEST_DOMAIN_ID:-$(( 100 + RANDOM % 100 ))}"
 export ROS_DOMAIN_ID="$WDM_TEST_DOMAIN_ID"
