@@ -1,0 +1,671 @@
+"""rosbag2-layout bags with MCAP storage: writer, reader, recovery.  Pure Python (no rclpy).
+
+A bag is a directory with ``metadata.yaml`` (rosbag2 metadata version 9, as Jazzy writes it)
+and one ``<dir name>_0.mcap`` file (profile ``ros2``, message encoding ``cdr``, schemas
+``ros2msg`` with the dependencies appended the way rosbag2's LocalMessageDefinitionSource
+does, channel metadata ``offered_qos_profiles`` and ``topic_type_hash``).  The MCAP records
+are written by the ``mcap`` library's Writer.
+
+Crash safety: the writer closes the open chunk and flushes (and by default fsyncs) the file
+every ``flush_period_s`` (0.5 s), so a SIGKILL or power loss loses at most that much plus the
+chunk being written.  ``recover_bag`` reads every complete record of such a file and writes
+a new, indexed MCAP and a ``metadata.yaml``.
+
+Times are integers in nanoseconds since the Unix epoch throughout.
+"""
+
+import heapq
+import json
+import os
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, BinaryIO, Callable, Dict, Iterable, Iterator, List, Optional, Tuple
+
+import yaml
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.records import Attachment, Channel, Chunk, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.writer import CompressionType, Writer
+
+from . import yamlout
+
+METADATA_VERSION = 9
+ROS_DISTRO = 'jazzy'
+RUN_CONFIG_RECORD = 'wdm_run_config'
+INFINITE_NS = 0x7FFFFFFFFFFFFFFF
+LIBRARY = 'wdm_bags 0.1.0 (mcap python writer)'
+
+# ---------------------------------------------------------------------------------------------
+# QoS profiles, as rosbag2 serializes them (version 9: policy names as strings).
+# ---------------------------------------------------------------------------------------------
+_HISTORY = {0: 'system_default', 1: 'keep_last', 2: 'keep_all', 3: 'unknown'}
+_RELIABILITY = {0: 'system_default', 1: 'reliable', 2: 'best_effort', 3: 'unknown',
+                4: 'best_available'}
+_DURABILITY = {0: 'system_default', 1: 'transient_local', 2: 'volatile', 3: 'unknown',
+               4: 'best_available'}
+_LIVELINESS = {0: 'system_default', 1: 'automatic', 2: 'manual_by_node', 3: 'manual_by_topic',
+               4: 'unknown', 5: 'best_available'}
+_POLICIES = (('history', _HISTORY), ('reliability', _RELIABILITY),
+             ('durability', _DURABILITY), ('liveliness', _LIVELINESS))
+_DURATIONS = ('deadline', 'lifespan', 'liveliness_lease_duration')
+
+
+def duration_dict(ns: int) -> Dict[str, int]:
+    """{'sec', 'nsec'} of a duration given in ns (rmw's infinite = 2**63-1 ns)."""
+    return {'sec': int(ns) // 1_000_000_000, 'nsec': int(ns) % 1_000_000_000}
+
+
+def make_qos(history: int, depth: int, reliability: int, durability: int,
+             deadline_ns: int = INFINITE_NS, lifespan_ns: int = INFINITE_NS,
+             liveliness: int = 1, liveliness_lease_ns: int = INFINITE_NS,
+             avoid_ros_namespace_conventions: bool = False) -> Dict[str, Any]:
+    """One QoS profile as an ordered dict in rosbag2's layout, from rmw enum values."""
+    return {
+        'history': _HISTORY.get(int(history), 'unknown'),
+        'depth': int(depth),
+        'reliability': _RELIABILITY.get(int(reliability), 'unknown'),
+        'durability': _DURABILITY.get(int(durability), 'unknown'),
+        'deadline': duration_dict(deadline_ns),
+        'lifespan': duration_dict(lifespan_ns),
+        'liveliness': _LIVELINESS.get(int(liveliness), 'unknown'),
+        'liveliness_lease_duration': duration_dict(liveliness_lease_ns),
+        'avoid_ros_namespace_conventions': bool(avoid_ros_namespace_conventions),
+    }
+
+
+def dump_qos(profiles: List[Dict[str, Any]]) -> str:
+    """The YAML string rosbag2 stores in the MCAP channel metadata ``offered_qos_profiles``."""
+    if not profiles:
+        return ''
+    return yamlout.dump(profiles)
+
+
+def normalize_qos(profile: Dict[str, Any]) -> Dict[str, Any]:
+    """A profile from any metadata version (int or string policies) in version-9 form."""
+    out = dict(profile)
+    for key, names in _POLICIES:
+        value = out.get(key)
+        if isinstance(value, int):
+            out[key] = names.get(value, 'unknown')
+    return out
+
+
+def parse_qos(value: Any) -> List[Dict[str, Any]]:
+    """QoS profiles from a metadata.yaml entry or channel metadata (YAML string or list)."""
+    if isinstance(value, str):
+        if not value.strip():
+            return []
+        value = yaml.safe_load(value)
+    if not value:
+        return []
+    return [normalize_qos(p) for p in value]
+
+
+# ---------------------------------------------------------------------------------------------
+# Type names, message definitions and type hashes from the installed interface packages.
+# ---------------------------------------------------------------------------------------------
+def normalize_type(msgtype: str) -> str:
+    """'pkg/Type' (old bags) -> 'pkg/msg/Type'; 'pkg/msg/Type' unchanged."""
+    parts = msgtype.split('/')
+    if len(parts) == 2:
+        return f'{parts[0]}/msg/{parts[1]}'
+    return msgtype
+
+
+def _share_dirs(pkg: str) -> List[Path]:
+    dirs = []
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        if prefix:
+            candidate = Path(prefix) / 'share' / pkg
+            if candidate.is_dir():
+                dirs.append(candidate)
+    return dirs
+
+
+def _interface_file(msgtype: str, ext: str) -> Optional[Path]:
+    pkg, ns, name = normalize_type(msgtype).split('/')
+    for share in _share_dirs(pkg):
+        path = share / ns / f'{name}{ext}'
+        if path.is_file():
+            return path
+    return None
+
+
+_FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
+_PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
+               'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
+
+
+def _msg_dependencies(text: str, pkg: str) -> List[str]:
+    deps = set()
+    for match in _FIELD_TYPE.finditer(text):
+        name = match.group(1).split('<')[0]
+        if name in _PRIMITIVES:
+            continue
+        deps.add(name if '/' in name else f'{pkg}/{name}')
+    return sorted(deps)
+
+
+class MissingDefinitionError(LookupError):
+    """No .msg file for a type in AMENT_PREFIX_PATH."""
+
+
+def message_definition(msgtype: str) -> Tuple[str, str]:
+    """(encoding, text) of a type's full definition as rosbag2 embeds it.
+
+    The type's own .msg text, then for every dependency (depth first, sorted, each once)
+    a line of 80 '=' and 'MSG: pkg/Type', then its text.  Raises MissingDefinitionError.
+    """
+    seen = set()
+
+    def text_of(type_name: str) -> str:
+        path = _interface_file(type_name, '.msg')
+        if path is None:
+            raise MissingDefinitionError(type_name)
+        text = path.read_text()
+        pkg = normalize_type(type_name).split('/')[0]
+        for dep in _msg_dependencies(text, pkg):
+            if dep not in seen:
+                seen.add(dep)
+                text += '\n' + '=' * 80 + '\nMSG: ' + dep + '\n' + text_of(dep)
+        return text
+
+    return 'ros2msg', text_of(msgtype)
+
+
+def type_hash_from_share(msgtype: str) -> str:
+    """'RIHS01_<hex>' from the interface's installed type description JSON ('' if none)."""
+    path = _interface_file(msgtype, '.json')
+    if path is None:
+        return ''
+    try:
+        data = json.loads(path.read_text())
+        wanted = normalize_type(msgtype)
+        for entry in data.get('type_hashes', []):
+            if entry.get('type_name') == wanted:
+                return str(entry.get('hash_string', ''))
+    except (OSError, ValueError):
+        pass
+    return ''
+
+
+# ---------------------------------------------------------------------------------------------
+# metadata.yaml
+# ---------------------------------------------------------------------------------------------
+@dataclass
+class TopicInfo:
+    """One topic of a bag."""
+
+    name: str
+    msgtype: str
+    qos: List[Dict[str, Any]] = field(default_factory=list)
+    type_hash: str = ''
+    serialization_format: str = 'cdr'
+    message_count: int = 0
+    schema_encoding: str = 'ros2msg'
+    schema_text: str = ''
+
+
+def build_metadata(files: List[Tuple[str, int, int, int]], topics: List[TopicInfo],
+                   custom_data: Optional[Dict[str, str]] = None) -> Dict[str, Any]:
+    """The ``rosbag2_bagfile_information`` content (version 9).
+
+    ``files``: (relative path, start ns, duration ns, message count) per storage file.
+    """
+    if files:
+        start = min(f[1] for f in files)
+        end = max(f[1] + f[2] for f in files)
+    else:
+        start, end = 0, 0
+    return {
+        'version': METADATA_VERSION,
+        'storage_identifier': 'mcap',
+        'duration': {'nanoseconds': max(0, end - start)},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': sum(f[3] for f in files),
+        'topics_with_message_count': [
+            {'topic_metadata': {
+                'name': t.name, 'type': t.msgtype,
+                'serialization_format': t.serialization_format,
+                'offered_qos_profiles': t.qos,
+                'type_description_hash': t.type_hash},
+             'message_count': t.message_count}
+            for t in topics],
+        'compression_format': '',
+        'compression_mode': '',
+        'relative_file_paths': [f[0] for f in files],
+        'files': [{'path': f[0], 'starting_time': {'nanoseconds_since_epoch': f[1]},
+                   'duration': {'nanoseconds': f[2]}, 'message_count': f[3]} for f in files],
+        'custom_data': dict(custom_data or {}),
+        'ros_distro': ROS_DISTRO,
+    }
+
+
+def write_metadata_yaml(bag_dir: Path, info: Dict[str, Any]) -> Path:
+    """Write ``metadata.yaml`` atomically (tmp file + rename); returns its path."""
+    path = Path(bag_dir) / 'metadata.yaml'
+    tmp = path.with_suffix('.yaml.tmp')
+    text = 'rosbag2_bagfile_information:\n' + yamlout.dump(info, indent=2) + '\n'
+    with open(tmp, 'w', encoding='utf-8') as handle:
+        handle.write(text)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(tmp, path)
+    return path
+
+
+# ---------------------------------------------------------------------------------------------
+# Writer
+# ---------------------------------------------------------------------------------------------
+class BagWriteError(OSError):
+    """Writing the bag failed (unwritable path, disk full ...); the message says what to do."""
+
+
+def _explain(exc: OSError, path: Path) -> str:
+    import errno
+    reason = {errno.ENOSPC: 'the disk is full', errno.EDQUOT: 'the disk quota is exceeded',
+              errno.EFBIG: 'the file size limit was reached',
+              errno.EACCES: 'permission denied', errno.EROFS: 'the file system is read-only',
+              errno.EPERM: 'permission denied'}.get(exc.errno, exc.strerror or str(exc))
+    return f'{path}: {reason} ({exc.__class__.__name__}: {exc})'
+
+
+class BagWriter:
+    """Writes one bag directory.  Not thread-safe: call from one thread.
+
+    ``opener`` (tests only) replaces ``open(path, 'xb')`` to inject file-layer errors.
+    """
+
+    def __init__(self, bag_dir: Path, custom_data: Optional[Dict[str, str]] = None,
+                 attachments: Iterable[Tuple[str, bytes]] = (), flush_period_s: float = 0.5,
+                 fsync: bool = True, compression: str = 'zstd',
+                 opener: Optional[Callable[[Path], BinaryIO]] = None) -> None:
+        self.bag_dir = Path(bag_dir)
+        self.mcap_name = f'{self.bag_dir.name}_0.mcap'
+        self.mcap_path = self.bag_dir / self.mcap_name
+        self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
+        self.attachments = list(attachments)
+        self.flush_period_s = float(flush_period_s)
+        self.fsync = fsync
+        self.compression = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
+                            'none': CompressionType.NONE}[compression]
+        self.opener = opener
+        self.topics: Dict[int, TopicInfo] = {}
+        self._schemas: Dict[str, int] = {}
+        self._file: Optional[BinaryIO] = None
+        self._writer: Optional[Writer] = None
+        self._last_flush = time.monotonic()
+        self.start_ns: Optional[int] = None
+        self.end_ns = 0
+        self.message_count = 0
+        self.flushed_count = 0
+        self.failed: Optional[str] = None
+
+    # -- opening ----------------------------------------------------------------------------
+    def open(self) -> None:
+        """Create the directory and the MCAP file; raises BagWriteError with the reason."""
+        if self.bag_dir.exists():
+            raise BagWriteError(f'{self.bag_dir} exists already; choose another name with -o')
+        try:
+            self.bag_dir.mkdir(parents=True)
+            self._file = (self.opener(self.mcap_path) if self.opener
+                          else open(self.mcap_path, 'xb'))
+            self._writer = Writer(self._file, compression=self.compression)
+            self._writer.start(profile='ros2', library=LIBRARY)
+            self._writer.add_metadata(RUN_CONFIG_RECORD, dict(self.custom_data))
+            now = time.time_ns()
+            for name, data in self.attachments:
+                self._writer.add_attachment(create_time=now, log_time=now, name=name,
+                                            media_type=_media_type(name), data=data)
+            self._file.flush()
+        except OSError as exc:
+            self.failed = _explain(exc, self.mcap_path)
+            raise BagWriteError(self.failed) from exc
+
+    # -- topics and messages ----------------------------------------------------------------
+    def add_topic(self, info: TopicInfo) -> int:
+        """Register a topic (schema + channel); returns its channel id."""
+        assert self._writer is not None
+        try:
+            schema_id = self._schemas.get(info.msgtype)
+            if schema_id is None:
+                schema_id = self._writer.register_schema(
+                    name=info.msgtype, encoding=info.schema_encoding,
+                    data=info.schema_text.encode())
+                self._schemas[info.msgtype] = schema_id
+            channel_id = self._writer.register_channel(
+                topic=info.name, message_encoding=info.serialization_format,
+                schema_id=schema_id,
+                metadata={'offered_qos_profiles': dump_qos(info.qos),
+                          'topic_type_hash': info.type_hash})
+        except OSError as exc:
+            self._fail(exc)
+        self.topics[channel_id] = info
+        return channel_id
+
+    def write(self, channel_id: int, log_time_ns: int, data: bytes,
+              publish_time_ns: Optional[int] = None) -> None:
+        """Append one serialized message; flushes when ``flush_period_s`` has passed."""
+        if self.failed:
+            raise BagWriteError(self.failed)
+        assert self._writer is not None
+        try:
+            self._writer.add_message(channel_id=channel_id, log_time=log_time_ns, data=data,
+                                     publish_time=(log_time_ns if publish_time_ns is None
+                                                   else publish_time_ns))
+        except OSError as exc:
+            self._fail(exc)
+        self.topics[channel_id].message_count += 1
+        self.message_count += 1
+        self.start_ns = log_time_ns if self.start_ns is None else min(self.start_ns, log_time_ns)
+        self.end_ns = max(self.end_ns, log_time_ns)
+        if time.monotonic() - self._last_flush >= self.flush_period_s:
+            self.flush()
+
+    def flush(self) -> None:
+        """Close the open chunk, write it out and (by default) fsync the file."""
+        if self._writer is None or self.failed:
+            return
+        try:
+            self._writer.flush()
+            if self.fsync:
+                os.fsync(self._file.fileno())
+        except OSError as exc:
+            self._fail(exc)
+        self._last_flush = time.monotonic()
+        self.flushed_count = self.message_count
+
+    def _fail(self, exc: OSError) -> None:
+        self.failed = _explain(exc, self.mcap_path)
+        raise BagWriteError(self.failed) from exc
+
+    # -- closing ----------------------------------------------------------------------------
+    def metadata(self) -> Dict[str, Any]:
+        """The bag's metadata as it stands (version 9)."""
+        start = self.start_ns or 0
+        files = [(self.mcap_name, start, max(0, self.end_ns - start), self.message_count)]
+        return build_metadata(files, list(self.topics.values()), self.custom_data)
+
+    def close(self) -> Path:
+        """Finish the MCAP (summary, indexes) and write metadata.yaml; returns the bag dir."""
+        if self._writer is None:
+            return self.bag_dir
+        try:
+            info = self.metadata()
+            self._writer.add_metadata('rosbag2', {
+                'serialized_metadata': yamlout.dump(info)})
+            self._writer.finish()
+            self._file.flush()
+            if self.fsync:
+                os.fsync(self._file.fileno())
+            self._file.close()
+            self._writer = None
+            write_metadata_yaml(self.bag_dir, info)
+        except OSError as exc:
+            self._fail(exc)
+        return self.bag_dir
+
+    def abandon(self) -> None:
+        """After a failure: close the file without a summary (recover it later)."""
+        self._writer = None
+        if self._file is not None:
+            try:
+                self._file.close()
+            except OSError:
+                pass
+            self._file = None
+
+
+def _media_type(name: str) -> str:
+    lower = name.lower()
+    if lower.endswith(('.yaml', '.yml')):
+        return 'application/yaml'
+    if lower.endswith('.json'):
+        return 'application/json'
+    if lower.endswith(('.txt', '.md', '.csv', '.diff', '.patch')):
+        return 'text/plain'
+    return 'application/octet-stream'
+
+
+# ---------------------------------------------------------------------------------------------
+# Reader
+# ---------------------------------------------------------------------------------------------
+@dataclass
+class BagMessage:
+    """One message of a bag: topic, log time (ns), serialized CDR bytes, publish time (ns)."""
+
+    topic: str
+    log_time: int
+    data: bytes
+    publish_time: int
+
+
+class BagReader:
+    """Reads rosbag2 MCAP bags (metadata versions 4..9) and bare .mcap files.
+
+    ``topics`` holds TopicInfo per topic name (types normalized to pkg/msg/Type),
+    ``custom_data`` the metadata's custom_data merged with our run-config record.
+    """
+
+    def __init__(self, path: Path) -> None:
+        path = Path(path)
+        self.path = path
+        self.metadata: Dict[str, Any] = {}
+        if path.is_dir():
+            meta_path = path / 'metadata.yaml'
+            if meta_path.is_file():
+                loaded = yaml.safe_load(meta_path.read_text()) or {}
+                self.metadata = loaded.get('rosbag2_bagfile_information', {})
+                names = self.metadata.get('relative_file_paths') or []
+                self.files = [path / n for n in names]
+            else:
+                self.files = sorted(path.glob('*.mcap'))
+            if not self.files:
+                raise FileNotFoundError(f'{path}: no .mcap file (is this a bag directory?)')
+            storage = self.metadata.get('storage_identifier', 'mcap')
+            if storage != 'mcap':
+                raise ValueError(f'{path}: storage {storage!r} is not supported (only mcap)')
+        elif path.is_file():
+            self.files = [path]
+        else:
+            raise FileNotFoundError(f'{path}: no such bag')
+        self.topics: Dict[str, TopicInfo] = {}
+        self.custom_data: Dict[str, str] = dict(self.metadata.get('custom_data') or {})
+        self.attachments: List[Tuple[str, bytes]] = []
+        self.start_ns = 0
+        self.end_ns = 0
+        self.message_count = 0
+        self._scan()
+
+    def _scan(self) -> None:
+        meta_topics = {}
+        for entry in self.metadata.get('topics_with_message_count') or []:
+            tm = entry.get('topic_metadata', {})
+            meta_topics[tm.get('name')] = tm
+        starts, ends = [], []
+        for file_path in self.files:
+            with open(file_path, 'rb') as handle:
+                reader = make_reader(handle)
+                summary = reader.get_summary()
+                if summary is None:
+                    raise McapError(f'{file_path}: no summary section (the recording was not '
+                                    f'closed); run `ros2 run wdm_bags recover {self.path}`')
+                stats = summary.statistics
+                counts = dict(stats.channel_message_counts) if stats else {}
+                if stats and stats.message_count:
+                    starts.append(stats.message_start_time)
+                    ends.append(stats.message_end_time)
+                    self.message_count += stats.message_count
+                for cid, channel in summary.channels.items():
+                    schema = summary.schemas.get(channel.schema_id)
+                    tm = meta_topics.get(channel.topic, {})
+                    msgtype = normalize_type(schema.name if schema else tm.get('type', ''))
+                    info = self.topics.get(channel.topic)
+                    if info is None:
+                        qos = channel.metadata.get('offered_qos_profiles',
+                                                   tm.get('offered_qos_profiles', ''))
+                        info = TopicInfo(
+                            name=channel.topic, msgtype=msgtype, qos=parse_qos(qos),
+                            type_hash=channel.metadata.get(
+                                'topic_type_hash', tm.get('type_description_hash', '')) or '',
+                            serialization_format=channel.message_encoding,
+                            schema_encoding=schema.encoding if schema else '',
+                            schema_text=schema.data.decode() if schema else '')
+                        self.topics[channel.topic] = info
+                    info.message_count += counts.get(cid, 0)
+                for record in reader.iter_metadata():
+                    if record.name == RUN_CONFIG_RECORD:
+                        for key, value in record.metadata.items():
+                            self.custom_data.setdefault(key, value)
+                for att in reader.iter_attachments():
+                    self.attachments.append((att.name, bytes(att.data)))
+        # Topics declared in metadata.yaml but without a channel (0 messages).
+        for name, tm in meta_topics.items():
+            if name not in self.topics:
+                self.topics[name] = TopicInfo(
+                    name=name, msgtype=normalize_type(tm.get('type', '')),
+                    qos=parse_qos(tm.get('offered_qos_profiles', '')),
+                    type_hash=tm.get('type_description_hash', '') or '')
+        if starts:
+            self.start_ns, self.end_ns = min(starts), max(ends)
+
+    def messages(self, topics: Optional[Iterable[str]] = None,
+                 start_ns: Optional[int] = None) -> Iterator[BagMessage]:
+        """Messages in log-time order (merged over the bag's files)."""
+        wanted = set(topics) if topics is not None else None
+
+        def one_file(file_path: Path) -> Iterator[Tuple[int, int, BagMessage]]:
+            with open(file_path, 'rb') as handle:
+                reader = make_reader(handle)
+                n = 0
+                for _schema, channel, msg in reader.iter_messages(
+                        topics=list(wanted) if wanted is not None else None,
+                        start_time=start_ns, log_time_order=True):
+                    n += 1
+                    yield (msg.log_time, n, BagMessage(channel.topic, msg.log_time,
+                                                       bytes(msg.data), msg.publish_time))
+
+        streams = [one_file(p) for p in self.files]
+        for _t, _n, item in heapq.merge(*streams, key=lambda x: (x[0], x[1])):
+            yield item
+
+
+# ---------------------------------------------------------------------------------------------
+# Recovery
+# ---------------------------------------------------------------------------------------------
+@dataclass
+class RecoverResult:
+    """What ``recover_bag`` found and wrote."""
+
+    bag_dir: Path
+    mcap_path: Path
+    message_count: int
+    per_topic: Dict[str, int]
+    truncated: bool
+    error: str = ''
+
+
+def _salvage(path: Path) -> Tuple[List[Any], bool, str]:
+    """Every complete record of an MCAP file (chunks expanded), and whether it was cut off."""
+    records: List[Any] = []
+    with open(path, 'rb') as handle:
+        reader = StreamReader(handle, skip_magic=False, emit_chunks=True,
+                              validate_crcs=True, record_size_limit=None)
+        try:
+            for record in reader.records:
+                if isinstance(record, Chunk):
+                    # A chunk counts only when it decodes completely (CRC checked).
+                    inner = list(_chunk_records(record))
+                    records.extend(inner)
+                else:
+                    records.append(record)
+        except Exception as exc:  # noqa: BLE001 - any damage ends the readable part
+            return records, True, f'{exc.__class__.__name__}: {exc}'
+    return records, False, ''
+
+
+def _chunk_records(chunk: Chunk) -> List[Any]:
+    return breakup_chunk(chunk, validate_crc=True)
+
+
+def recover_bag(bag_dir: Path, keep_original: bool = False) -> RecoverResult:
+    """Rebuild an indexed MCAP and metadata.yaml for a bag whose recorder was killed.
+
+    Reads every complete record of each .mcap in ``bag_dir`` (the file may end in the
+    middle of a record), writes them to a new file next to it and renames it over the
+    original (kept as ``*.mcap.orig`` with ``keep_original``).  Raises FileNotFoundError.
+    """
+    bag_dir = Path(bag_dir)
+    candidates = sorted(p for p in bag_dir.glob('*.mcap'))
+    if not candidates:
+        raise FileNotFoundError(f'{bag_dir}: no .mcap file to recover')
+    src = candidates[0]
+    records, truncated, error = _salvage(src)
+    schemas: Dict[int, Schema] = {}
+    channels: Dict[int, Channel] = {}
+    messages: List[Message] = []
+    metadata: List[Metadata] = []
+    attachments: List[Attachment] = []
+    for rec in records:
+        if isinstance(rec, Schema):
+            schemas[rec.id] = rec
+        elif isinstance(rec, Channel):
+            channels[rec.id] = rec
+        elif isinstance(rec, Message):
+            messages.append(rec)
+        elif isinstance(rec, Metadata):
+            metadata.append(rec)
+        elif isinstance(rec, Attachment):
+            attachments.append(rec)
+    messages = [m for m in messages if m.channel_id in channels]
+    messages.sort(key=lambda m: m.log_time)
+
+    tmp = src.with_suffix('.mcap.recovering')
+    with open(tmp, 'wb') as handle:
+        writer = Writer(handle, compression=CompressionType.ZSTD)
+        writer.start(profile='ros2', library=LIBRARY + ' (recovered)')
+        custom: Dict[str, str] = {}
+        for rec in metadata:
+            if rec.name == RUN_CONFIG_RECORD:
+                custom.update(rec.metadata)
+                writer.add_metadata(rec.name, dict(rec.metadata))
+        for att in attachments:
+            writer.add_attachment(att.create_time, att.log_time, att.name, att.media_type,
+                                  bytes(att.data))
+        schema_map: Dict[int, int] = {}
+        for sid, schema in schemas.items():
+            schema_map[sid] = writer.register_schema(schema.name, schema.encoding,
+                                                     bytes(schema.data))
+        channel_map: Dict[int, int] = {}
+        topics: Dict[int, TopicInfo] = {}
+        for cid, ch in channels.items():
+            channel_map[cid] = writer.register_channel(ch.topic, ch.message_encoding,
+                                                       schema_map.get(ch.schema_id, 0),
+                                                       dict(ch.metadata))
+            schema = schemas.get(ch.schema_id)
+            topics[cid] = TopicInfo(
+                name=ch.topic, msgtype=normalize_type(schema.name) if schema else '',
+                qos=parse_qos(ch.metadata.get('offered_qos_profiles', '')),
+                type_hash=ch.metadata.get('topic_type_hash', ''),
+                serialization_format=ch.message_encoding)
+        for msg in messages:
+            writer.add_message(channel_map[msg.channel_id], msg.log_time, bytes(msg.data),
+                               msg.publish_time, msg.sequence)
+            topics[msg.channel_id].message_count += 1
+        start = messages[0].log_time if messages else 0
+        end = messages[-1].log_time if messages else 0
+        files = [(src.name, start, end - start, len(messages))]
+        info = build_metadata(files, list(topics.values()), custom)
+        writer.add_metadata('rosbag2', {'serialized_metadata': yamlout.dump(info)})
+        writer.finish()
+        handle.flush()
+        os.fsync(handle.fileno())
+    if keep_original:
+        os.replace(src, src.with_suffix('.mcap.orig'))
+    os.replace(tmp, src)
+    write_metadata_yaml(bag_dir, info)
+    return RecoverResult(bag_dir, src, len(messages),
+                         {t.name: t.message_count for t in topics.values()}, truncated, error)
