@@ -1,0 +1,138 @@
+"""Stepping the simulated rig: Eq. (2) with a held wing command, the servo and the encoder.
+
+The one plant stepper shared by the ROS plant simulator (real time and lockstep)
+and the headless batch runner, so that both give the same trajectory bit for bit.
+
+Integration: fixed-step classical Runge-Kutta (RK4), at least
+``integration_rate_hz`` (default 1 kHz) sub-steps per second; each call to
+``advance(phi_cmd, t_end)`` splits [t, t_end] into n = ceil((t_end - t) *
+rate) equal sub-steps.  Why fixed-step RK4 and not an adaptive solver:
+  - the input is piecewise constant (a command held between samples) and the
+    servo is a non-smooth (rate-limited, clipped) system stepped alongside; an
+    adaptive solver would have to stop at each command and each servo
+    rate-limit corner, while fixed sub-steps end exactly on the command times;
+  - it is deterministic by construction: the same commands and end times give
+    the same floating-point operations, independent of tolerances, so the
+    lockstep ROS run and the batch runner agree to rounding (required: 1e-6 rad);
+  - accuracy is ample: the fastest plant mode is about 10 rad/s (1.5 Hz,
+    Table 1) and the servo lag 20 ms; with omega h = 0.01 at 1 kHz RK4's
+    global error is ~1e-8..1e-6 rad (measured: 1 kHz vs 16 kHz over 3.3 s of a
+    +-20 deg command sweep differ by 2e-7 rad, 1e-6 rad with the rate limit
+    engaged), far below one encoder count (3.07e-3 rad at 2048 counts/rev); the
+    cost is fixed and small (4 model evaluations per sub-step), about 0.5 % of
+    real time in Python.
+The servo (a rate-saturated first-order lag, ``servo.Servo``) is integrated as a
+third state in the same RK4 steps; with time_constant = 0 (ideal servo) its
+position is instead stepped and held over each sub-step (first order in h).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from wdm_core.encoder import angle_to_counts, counts_to_angle
+from wdm_core.errors import ConfigError
+from wdm_core.model import PlantModel, equilibrium_phi, pitch_acceleration
+from wdm_core.servo import Servo, ServoParams
+
+
+@dataclass(frozen=True)
+class PlantSample:
+    """One sample of the simulated rig.
+
+    t (s); counts (int, pitch encoder, angle offset applied before
+    quantization); theta_measured (rad, counts_to_angle(counts): what the
+    encoder reports); phi_measured (rad, the wing's actual incidence, as the
+    wing-axle encoder reports it, unquantized); theta_true (rad); theta_dot_true (rad/s).
+    """
+
+    t: float
+    counts: int
+    theta_measured: float
+    phi_measured: float
+    theta_true: float
+    theta_dot_true: float
+
+
+class Plant:
+    """The simulated rig: state [theta, theta_dot], servo, encoder, sim time t.
+
+    plant_model: PlantModel (PlantParams + TestModel); servo_params: ServoParams;
+    counts_per_rev: pitch encoder resolution; theta0 (rad), theta_dot0 (rad/s):
+    initial state; phi0 (rad): the servo's initial position, by default the
+    trim equilibrium_phi(theta0) (so the rig starts at rest) clipped to the
+    travel, or 0 when no trim exists (e.g. no wind); integration_rate_hz: the
+    minimum RK4 sub-step rate (>= 1000 Hz); t0 (s): initial time.
+    """
+
+    def __init__(self, plant_model: PlantModel, servo_params: ServoParams,
+                 counts_per_rev: int = 2048, theta0: float = 0.0,
+                 integration_rate_hz: float = 1000.0, theta_dot0: float = 0.0,
+                 phi0: float | None = None, t0: float = 0.0) -> None:
+        plant_model.p.validate()
+        plant_model.test_model.validate()
+        for name, value in (('theta0', theta0), ('theta_dot0', theta_dot0), ('t0', t0),
+                            ('integration_rate_hz', integration_rate_hz)):
+            if not math.isfinite(value):
+                raise ConfigError(name, f'must be finite, got {value!r}')
+        if abs(theta0) > math.pi:
+            raise ConfigError('theta0', 'must be within +-180 deg')
+        if integration_rate_hz < 1000.0 or integration_rate_hz > 1e6:
+            raise ConfigError('integration_rate_hz', 'must be in [1000, 1e6] Hz (RK4 at 1 kHz or more)')
+        counts_to_angle(0, counts_per_rev)  # validates counts_per_rev
+        if phi0 is None:
+            try:
+                phi0 = equilibrium_phi(theta0, plant_model.p, plant_model.test_model)
+            except ValueError:
+                phi0 = 0.0
+        self.model = plant_model
+        self.servo = Servo(servo_params, phi0)
+        self.counts_per_rev = int(counts_per_rev)
+        self.integration_rate_hz = float(integration_rate_hz)
+        self.t = float(t0)
+        self.theta = float(theta0)
+        self.theta_dot = float(theta_dot0)
+        self.last_command = self.servo.phi
+
+    def _accel(self, theta: float, theta_dot: float, phi: float) -> float:
+        return pitch_acceleration(theta, theta_dot, phi, self.model.p, self.model.test_model)
+
+    def _rk4(self, phi_cmd: float, h: float) -> None:
+        """One RK4 step of [theta, theta_dot, phi] (Eq. (2) and the servo) over h (s)."""
+        f1, f2, f3, f4, phi_new = self.servo.stages(phi_cmd, h)
+        th, om = self.theta, self.theta_dot
+        k1t, k1o = om, self._accel(th, om, f1)
+        k2t, k2o = om + 0.5 * h * k1o, self._accel(th + 0.5 * h * k1t, om + 0.5 * h * k1o, f2)
+        k3t, k3o = om + 0.5 * h * k2o, self._accel(th + 0.5 * h * k2t, om + 0.5 * h * k2o, f3)
+        k4t, k4o = om + h * k3o, self._accel(th + h * k3t, om + h * k3o, f4)
+        self.theta = th + h / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
+        self.theta_dot = om + h / 6.0 * (k1o + 2.0 * k2o + 2.0 * k3o + k4o)
+        self.servo.phi = phi_new
+
+    def advance(self, phi_cmd: float, t_end: float) -> None:
+        """Hold the command phi_cmd (rad) through the servo and integrate from t to t_end (s).
+
+        Raises ValueError for a non-finite command or t_end < t.  t_end == t is a no-op.
+        """
+        if not math.isfinite(phi_cmd):
+            raise ValueError(f'wing command must be finite, got {phi_cmd!r}')
+        if not math.isfinite(t_end) or t_end < self.t:
+            raise ValueError(f't_end = {t_end!r} s is before the plant time {self.t!r} s')
+        self.last_command = float(phi_cmd)
+        span = t_end - self.t
+        if span == 0.0:
+            return
+        n = max(1, math.ceil(span * self.integration_rate_hz - 1e-9))
+        h = span / n
+        for _ in range(n):
+            self._rk4(phi_cmd, h)
+        self.t = float(t_end)
+
+    def sample(self) -> PlantSample:
+        """The rig's outputs now: encoder counts and angle (offset applied, quantized), phi, true state."""
+        counts = angle_to_counts(self.theta + self.model.p.angle_offset, self.counts_per_rev)
+        return PlantSample(t=self.t, counts=counts,
+                           theta_measured=counts_to_angle(counts, self.counts_per_rev),
+                           phi_measured=self.servo.phi, theta_true=self.theta,
+                           theta_dot_true=self.theta_dot)

@@ -1,0 +1,96 @@
+"""Hobby-servo model of the wing incidence actuator: travel limits, rate limit, first-order lag."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from wdm_core.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class ServoParams:
+    """Servo parameters (SI); see ``Servo`` for the dynamics.
+
+    rate_limit (rad/s, > 0): the largest |dphi/dt|; min_angle, max_angle (rad):
+    travel; time_constant (s, >= 0): first-order lag of the position loop (0 =
+    none).  Defaults: a model-airplane servo behind a pulse modulator, about
+    0.15 s per 60 deg (400 deg/s), +-45 deg travel, 20 ms lag.
+    """
+
+    rate_limit: float = math.radians(400.0)
+    min_angle: float = math.radians(-45.0)
+    max_angle: float = math.radians(45.0)
+    time_constant: float = 0.02
+
+    def validate(self) -> 'ServoParams':
+        """Raise ConfigError naming the first bad field; return self."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ConfigError(f'servo.{f.name}', f'must be a finite number, got {value!r}')
+        if self.rate_limit <= 0.0:
+            raise ConfigError('servo.rate_limit', f'must be > 0 (rad/s), got {self.rate_limit!r}')
+        if self.time_constant < 0.0:
+            raise ConfigError('servo.time_constant', f'must be >= 0 (s), got {self.time_constant!r}')
+        if not self.min_angle < self.max_angle:
+            raise ConfigError('servo.min_angle', 'must be below servo.max_angle')
+        if max(abs(self.min_angle), abs(self.max_angle)) > math.pi / 2:
+            raise ConfigError('servo.max_angle', 'travel must stay within +-90 deg')
+        return self
+
+
+class Servo:
+    """The servo's state (actual wing incidence phi, rad).
+
+    With time_constant > 0 the servo is the continuous system
+        dphi/dt = clip((clip(phi_cmd, travel) - phi) / time_constant, -rate_limit, rate_limit),
+    a first-order lag whose speed saturates at the rate limit; it cannot leave
+    the travel because its target is clipped to it.  ``step`` integrates it with
+    one classical RK4 step (``stages`` gives the four stage values so the plant
+    can integrate it together with Eq. (2)).  With time_constant == 0 (an ideal
+    position servo) phi jumps toward the command by at most rate_limit*dt per
+    step and is held over the step.  Deterministic: the same commands and dts
+    give the same phi.
+    """
+
+    def __init__(self, params: ServoParams, phi0: float = 0.0) -> None:
+        self.params = params.validate()
+        if not math.isfinite(phi0):
+            raise ConfigError('servo.phi0', f'must be finite, got {phi0!r}')
+        self.phi = min(max(float(phi0), params.min_angle), params.max_angle)
+
+    def clip(self, phi_cmd: float) -> float:
+        """phi_cmd (rad) clipped to the travel (rad)."""
+        return min(max(phi_cmd, self.params.min_angle), self.params.max_angle)
+
+    def rate(self, phi: float, target: float) -> float:
+        """dphi/dt (rad/s) at phi (rad) toward the clipped target (rad); time_constant > 0."""
+        p = self.params
+        return min(max((target - phi) / p.time_constant, -p.rate_limit), p.rate_limit)
+
+    def stages(self, phi_cmd: float, dt: float) -> tuple[float, float, float, float, float]:
+        """RK4 stage values (phi_1..phi_4) over a step dt (s) toward phi_cmd (rad), and phi at its end (rad).
+
+        Does not change the state (see ``step``).
+        """
+        target = self.clip(phi_cmd)
+        phi = self.phi
+        if self.params.time_constant == 0.0:
+            max_move = self.params.rate_limit * dt
+            new = self.clip(phi + min(max(target - phi, -max_move), max_move))
+            return new, new, new, new, new
+        k1 = self.rate(phi, target)
+        p2 = phi + 0.5 * dt * k1
+        k2 = self.rate(p2, target)
+        p3 = phi + 0.5 * dt * k2
+        k3 = self.rate(p3, target)
+        p4 = phi + dt * k3
+        k4 = self.rate(p4, target)
+        new = self.clip(phi + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
+        return phi, p2, p3, p4, new
+
+    def step(self, phi_cmd: float, dt: float) -> float:
+        """Advance by dt (s) toward phi_cmd (rad); return the actual phi (rad) at the end of the step."""
+        self.phi = self.stages(phi_cmd, dt)[4]
+        return self.phi
