@@ -1,0 +1,297 @@
+"""`ros2 run wdm_bags compare BAG... [--out DIR]`: offline tracking comparison of runs.
+
+Runs without ROS: messages are decoded with rosbags from the definitions embedded in each
+bag.  Writes PNG plots in the manner of the paper's Figs. 10-15 (command dashed, actual
+solid, in deg), the error and the estimates against time, per-cycle RMS for all runs side
+by side, ``report.md`` and ``summary.json`` into DIR.  Metric definitions: see analysis.py.
+"""
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, List, Optional
+
+import numpy as np
+
+from .analysis import RunMetrics, run_metrics
+from .bagfile import BagReader
+from .decode import typestore_for
+
+STATE_TYPE = 'wdm_msgs/msg/ControllerState'
+ESTIMATES_TYPE = 'wdm_msgs/msg/ParameterEstimates'
+
+
+class Progress:
+    """A text progress bar on stderr (shown when enabled and the total is known)."""
+
+    def __init__(self, label: str, total: int, enabled: bool) -> None:
+        self.label, self.total, self.enabled = label, max(1, total), enabled
+        self.done = 0
+        self._last = 0.0
+
+    def step(self, n: int = 1) -> None:
+        self.done += n
+        now = time.monotonic()
+        if self.enabled and (now - self._last > 0.2 or self.done >= self.total):
+            self._last = now
+            frac = min(1.0, self.done / self.total)
+            bar = '#' * int(30 * frac)
+            sys.stderr.write(f'\r{self.label} [{bar:<30}] {100 * frac:5.1f}% '
+                             f'{self.done}/{self.total} msgs')
+            sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write('\n')
+            sys.stderr.flush()
+
+
+@dataclass
+class RunData:
+    """Decoded series of one run (SI units; times in s since the epoch of the stamps)."""
+
+    label: str
+    bag: Path
+    info: Dict[str, str]
+    t: np.ndarray
+    theta_d: np.ndarray
+    theta: np.ndarray
+    e: np.ndarray
+    cycle: np.ndarray
+    est_t: np.ndarray
+    estimates: Dict[str, np.ndarray]
+
+
+def _stamp(header) -> float:
+    return header.stamp.sec + header.stamp.nanosec * 1e-9
+
+
+def load_run(bag: Path, label: str, progress: bool) -> RunData:
+    """Read a bag's ControllerState and ParameterEstimates streams."""
+    reader = BagReader(bag)
+    state_topics = [t.name for t in reader.topics.values() if t.msgtype == STATE_TYPE]
+    est_topics = [t.name for t in reader.topics.values() if t.msgtype == ESTIMATES_TYPE]
+    if not state_topics:
+        raise ValueError(f'{bag}: no {STATE_TYPE} topic (is this a closed-loop run?)')
+    store = typestore_for(t for t in reader.topics.values() if t.name in
+                          state_topics + est_topics)
+    total = sum(reader.topics[n].message_count for n in state_topics + est_topics)
+    bar = Progress(f'compare {label}', total, progress)
+    rows, est_rows = [], []
+    for item in reader.messages(topics=state_topics[:1] + est_topics[:1]):
+        bar.step()
+        if item.topic == state_topics[0]:
+            m = store.deserialize_cdr(item.data, STATE_TYPE)
+            rows.append((_stamp(m.header), m.theta_d, m.theta, m.e, m.maneuver_cycle))
+        else:
+            m = store.deserialize_cdr(item.data, ESTIMATES_TYPE)
+            est_rows.append((_stamp(m.header), *[float(b) for b in m.beta], m.inertia_ratio))
+    bar.close()
+    if not rows:
+        raise ValueError(f'{bag}: the {STATE_TYPE} topic has no messages')
+    rows.sort(key=lambda r: r[0])
+    arr = np.array(rows, dtype=float)
+    est_rows.sort(key=lambda r: r[0])
+    est = np.array(est_rows, dtype=float).reshape(-1, 6)
+    names = ['beta_0', 'beta_1', 'beta_2', 'beta_3', 'inertia_ratio']
+    return RunData(label=label, bag=Path(bag), info=dict(reader.custom_data), t=arr[:, 0],
+                   theta_d=arr[:, 1], theta=arr[:, 2], e=arr[:, 3],
+                   cycle=arr[:, 4].astype(int), est_t=est[:, 0],
+                   estimates={n: est[:, i + 1] for i, n in enumerate(names)})
+
+
+# ------------------------------------------------------------------------------ plots
+def _plot_run(run: RunData, metrics: RunMetrics, out: Path) -> List[str]:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    files = []
+    t = run.t - run.t[0]
+    fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
+    axes[0].plot(t, np.degrees(run.theta_d), 'k--', lw=1.0, label='command')
+    axes[0].plot(t, np.degrees(run.theta), 'b-', lw=1.0, label='actual')
+    axes[0].set_ylabel('pitch angle (deg)')
+    axes[0].legend(loc='upper right')
+    axes[0].set_title(f'{run.label}: command vs actual')
+    axes[1].plot(t, np.degrees(run.e), 'r-', lw=0.8)
+    axes[1].set_ylabel('error (deg)')
+    for c in metrics.cycles[1:]:
+        axes[1].axvline(c.t_start_s, color='0.8', lw=0.5)
+    if run.est_t.size:
+        te = run.est_t - run.t[0]
+        for name in ('beta_0', 'beta_1', 'beta_2', 'beta_3'):
+            axes[2].plot(te, run.estimates[name], lw=1.0, label=name)
+        axes[2].set_ylabel('beta (N m)')
+        ax2 = axes[2].twinx()
+        ax2.plot(te, run.estimates['inertia_ratio'], 'k:', lw=1.0, label='inertia_ratio')
+        ax2.set_ylabel('inertia ratio (-)')
+        axes[2].legend(loc='upper left', fontsize=8)
+    else:
+        axes[2].text(0.5, 0.5, 'no estimates recorded', ha='center', transform=axes[2].transAxes)
+    axes[2].set_xlabel('time (s)')
+    fig.tight_layout()
+    name = f'{run.label}_tracking.png'
+    fig.savefig(out / name, dpi=90)
+    plt.close(fig)
+    files.append(name)
+
+    # First and last cycle, as the paper's Fig. 11 (just switched on) and Fig. 12 (steady).
+    first, last = metrics.cycles[0].cycle, metrics.cycles[-1].cycle
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4), sharey=True)
+    for ax, k, title in ((axes[0], first, 'first'), (axes[1], last, 'last')):
+        sel = run.cycle == k
+        tk = run.t[sel] - run.t[sel][0]
+        ax.plot(tk, np.degrees(run.theta_d[sel]), 'k--', lw=1.0, label='command')
+        ax.plot(tk, np.degrees(run.theta[sel]), 'b-', lw=1.0, label='actual')
+        ax.set_title(f'{run.label}: {title} cycle ({k})')
+        ax.set_xlabel('time in cycle (s)')
+    axes[0].set_ylabel('pitch angle (deg)')
+    axes[0].legend()
+    fig.tight_layout()
+    name = f'{run.label}_first_last_cycle.png'
+    fig.savefig(out / name, dpi=90)
+    plt.close(fig)
+    files.append(name)
+    return files
+
+
+def _plot_side_by_side(runs: List[RunData], metrics: List[RunMetrics], out: Path) -> List[str]:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4))
+    for m in metrics:
+        ks = [c.cycle for c in m.cycles]
+        axes[0].plot(ks, [c.rms_error_deg for c in m.cycles], 'o-', label=m.label)
+        axes[1].plot(ks, [c.max_error_deg for c in m.cycles], 'o-', label=m.label)
+    axes[0].set_ylabel('RMS error (deg)')
+    axes[1].set_ylabel('max |error| (deg)')
+    for ax in axes:
+        ax.set_xlabel('maneuver cycle')
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / 'compare_cycles.png', dpi=90)
+    plt.close(fig)
+    fig, axes = plt.subplots(len(runs), 1, figsize=(10, 3 * len(runs)), squeeze=False)
+    for ax, run, m in zip(axes[:, 0], runs, metrics):
+        sel = run.cycle == m.cycles[-1].cycle
+        tk = run.t[sel] - run.t[sel][0]
+        ax.plot(tk, np.degrees(run.theta_d[sel]), 'k--', lw=1.0, label='command')
+        ax.plot(tk, np.degrees(run.theta[sel]), 'b-', lw=1.0, label='actual')
+        ax.set_title(f'{run.label}: last cycle, RMS {m.cycles[-1].rms_error_deg:.2f} deg')
+        ax.set_ylabel('deg')
+    axes[-1, 0].set_xlabel('time in cycle (s)')
+    axes[0, 0].legend()
+    fig.tight_layout()
+    fig.savefig(out / 'compare_last_cycle.png', dpi=90)
+    plt.close(fig)
+    return ['compare_cycles.png', 'compare_last_cycle.png']
+
+
+# ------------------------------------------------------------------------------ report
+def _fmt(x: Optional[float], digits: int = 3) -> str:
+    return '-' if x is None else f'{x:.{digits}f}'
+
+
+def write_report(runs: List[RunData], metrics: List[RunMetrics], plots: Dict[str, List[str]],
+                 out: Path) -> Path:
+    d = metrics[0].definitions
+    lines = ['# Tracking comparison', '',
+             f'Generated {time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())} by '
+             '`wdm_bags compare`.', '',
+             '| run | bag | experiment | git revision | cycles | RMS error (deg) | '
+             'max error (deg) | steady state from cycle | time to steady state (s) | '
+             'steady-state RMS (deg) |',
+             '|---|---|---|---|---|---|---|---|---|---|']
+    for run, m in zip(runs, metrics):
+        lines.append(
+            f'| {m.label} | `{run.bag}` | {run.info.get("wdm.experiment", "-")} | '
+            f'{run.info.get("wdm.git_revision", "-")[:12] or "-"} | {len(m.cycles)} | '
+            f'{_fmt(m.rms_error_deg)} | {_fmt(m.max_error_deg)} | '
+            f'{m.steady_state_cycle if m.steady_state_cycle is not None else "-"} | '
+            f'{_fmt(m.time_to_steady_state_s, 1)} | {_fmt(m.steady_state_rms_deg)} |')
+    lines += ['', '## Definitions', '',
+              '- error e = theta_d - theta (ControllerState), in deg; one cycle = one value '
+              'of ControllerState.maneuver_cycle.',
+              f'- settling time of a cycle: seconds from its first sample until |e| stays '
+              f'within +-{d["band_deg"]} deg to the end of the cycle ("-" = never).',
+              f'- steady state: the first cycle from which every cycle RMS <= '
+              f'(1 + {d["rel_tol"]}) * RMS_final + {d["abs_tol_deg"]} deg, RMS_final = median '
+              f'RMS of the last 3 cycles; time to steady state = start of that cycle, seconds '
+              f'since the run\'s first sample.', '']
+    if 'side_by_side' in plots:
+        lines += ['## Side by side', '']
+        lines += [f'![{p}]({p})' for p in plots['side_by_side']] + ['']
+    for run, m in zip(runs, metrics):
+        lines += [f'## {m.label}', '', f'Bag `{run.bag}`.', '']
+        for key in sorted(run.info):
+            if key.startswith('wdm.') or not key.startswith('_'):
+                lines.append(f'- {key}: `{run.info[key]}`')
+        lines += ['', '| cycle | start (s) | RMS (deg) | max (deg) | settling (s) | '
+                  'estimates at cycle end |', '|---|---|---|---|---|---|']
+        for c in m.cycles:
+            est = ', '.join(f'{k}={v:.4g}' for k, v in c.estimates_at_end.items()) or '-'
+            lines.append(f'| {c.cycle} | {c.t_start_s:.2f} | {c.rms_error_deg:.3f} | '
+                         f'{c.max_error_deg:.3f} | {_fmt(c.settling_time_s, 2)} | {est} |')
+        lines += [''] + [f'![{p}]({p})' for p in plots.get(m.label, [])] + ['']
+    path = out / 'report.md'
+    path.write_text('\n'.join(lines) + '\n')
+    return path
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    p = argparse.ArgumentParser(prog='compare', description=__doc__.split('\n')[0])
+    p.add_argument('bags', nargs='+', help='bag directories')
+    p.add_argument('--out', help='output directory (default bags/reports/<timestamp>)')
+    p.add_argument('--labels', help='comma-separated run labels (default: bag names)')
+    p.add_argument('--band-deg', type=float, default=1.0, help='settling band (deg)')
+    p.add_argument('--rel-tol', type=float, default=0.10, help='steady-state relative tolerance')
+    p.add_argument('--abs-tol-deg', type=float, default=0.05,
+                   help='steady-state absolute tolerance (deg)')
+    p.add_argument('--no-plots', action='store_true', help='only report.md and summary.json')
+    bar = p.add_mutually_exclusive_group()
+    bar.add_argument('--progress', action='store_true', help='always show the progress bar')
+    bar.add_argument('--no-progress', action='store_true', help='never show it')
+    args = p.parse_args(sys.argv[1:] if argv is None else argv)
+    labels = args.labels.split(',') if args.labels else [Path(b).name for b in args.bags]
+    if len(labels) != len(args.bags) or len(set(labels)) != len(labels):
+        print('compare: --labels needs one distinct label per bag', file=sys.stderr)
+        return 2
+    if args.out:
+        out = Path(args.out)
+    else:
+        from .runinfo import repo_root
+        out = repo_root() / 'bags' / 'reports' / time.strftime('%Y%m%d-%H%M%S', time.gmtime())
+    out.mkdir(parents=True, exist_ok=True)
+    show = args.progress or (sys.stderr.isatty() and not args.no_progress)
+    runs, metrics = [], []
+    for bag, label in zip(args.bags, labels):
+        try:
+            run = load_run(Path(bag), label, show)
+        except (ValueError, OSError) as exc:
+            print(f'compare: {exc}', file=sys.stderr)
+            return 1
+        runs.append(run)
+        metrics.append(run_metrics(label, run.t, run.e, run.cycle, run.est_t, run.estimates,
+                                   args.band_deg, args.rel_tol, args.abs_tol_deg))
+    plots: Dict[str, List[str]] = {}
+    if not args.no_plots:
+        for run, m in zip(runs, metrics):
+            plots[m.label] = _plot_run(run, m, out)
+        if len(runs) > 1:
+            plots['side_by_side'] = _plot_side_by_side(runs, metrics, out)
+    report = write_report(runs, metrics, plots, out)
+    (out / 'summary.json').write_text(json.dumps([m.to_dict() for m in metrics], indent=1))
+    for m in metrics:
+        print(f'{m.label}: {len(m.cycles)} cycles, RMS {m.rms_error_deg:.3f} deg, max '
+              f'{m.max_error_deg:.3f} deg, steady state from cycle {m.steady_state_cycle} '
+              f'(t = {_fmt(m.time_to_steady_state_s, 1)} s)')
+    print(f'compare: wrote {report}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
