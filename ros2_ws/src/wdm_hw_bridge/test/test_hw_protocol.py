@@ -1,0 +1,103 @@
+"""Protocol: CRC-16/CCITT-FALSE, COBS, message round trips, framing errors, sequence gaps, board clock."""
+
+import random
+
+import pytest
+
+from wdm_hw_bridge import protocol as p
+
+
+def test_crc_check_value():
+    assert p.crc16_ccitt_false(b'123456789') == 0x29B1
+    assert p.crc16_ccitt_false(b'') == 0xFFFF
+
+
+@pytest.mark.parametrize('data', [b'', b'\x00', b'\x00\x00', b'\x11\x22\x00\x33', bytes(range(1, 255)),
+                                  bytes(range(256)) * 2, b'\x01' * 600])
+def test_cobs_round_trip(data):
+    enc = p.cobs_encode(data)
+    assert 0 not in enc
+    assert p.cobs_decode(enc) == data
+
+
+def test_cobs_known_vectors():
+    assert p.cobs_encode(b'\x00') == b'\x01\x01'
+    assert p.cobs_encode(b'\x11\x22\x00\x33') == b'\x03\x11\x22\x02\x33'
+    assert p.cobs_encode(b'\x11\x00\x00\x00') == b'\x02\x11\x01\x01\x01'
+
+
+MESSAGES = [p.Heartbeat(123456), p.SetPulse(1500, True), p.SetPulse(0, False), p.SetFailsafe(250, 1500),
+            p.SetStream(4000), p.ClearErrors(), p.Hello(),
+            p.Status(0xFFFFFFFF, 1600, 0x0F, 250, 0x12, 3, 4, 0xDEADBEEF),
+            p.Encoder(42, -2 ** 31, 2 ** 31 - 1, 3, -5), p.Error(p.ERR_RX_CRC, 0x02, 7), p.Ack(0x03, 200)]
+
+
+@pytest.mark.parametrize('msg', MESSAGES)
+def test_message_round_trip(msg):
+    frame = p.encode(msg, 77)
+    assert frame.endswith(b'\x00') and 0 not in frame[:-1]
+    assert len(frame) <= p.MAX_FRAME
+    assert p.decode(frame[:-1]) == (77, msg)
+
+
+def test_frame_layout_is_the_documented_one():
+    # SET_PULSE 1500 us enabled, seq 5: type 02, seq 05, DC 05 01 (LE), CRC LE, then COBS and 00
+    frame = p.encode(p.SetPulse(1500, True), 5)
+    raw = p.cobs_decode(frame[:-1])
+    assert raw[:5] == bytes([0x02, 0x05, 0xDC, 0x05, 0x01])
+    assert int.from_bytes(raw[5:], 'little') == p.crc16_ccitt_false(raw[:5])
+
+
+def test_reader_splits_stream_and_counts_bad_frames():
+    rng = random.Random(1)
+    stream = b''.join(p.encode(m, i) for i, m in enumerate(MESSAGES))
+    bad = bytearray(p.encode(p.Encoder(1, 2, 3, 0, 4), 9))
+    bad[3] ^= 0x10  # corrupt one byte: CRC must catch it
+    stream = stream[:20] + b'' + stream[20:] + bytes(bad) + p.encode(p.Hello(), 10)
+    reader = p.FrameReader()
+    out = []
+    i = 0
+    while i < len(stream):      # arbitrary chunking
+        n = rng.randint(1, 7)
+        out += reader.feed(stream[i:i + n])
+        i += n
+    assert [m for _, m in out] == MESSAGES + [p.Hello()]
+    assert reader.frame_errors == 1
+
+
+def test_reader_drops_overlong_garbage():
+    reader = p.FrameReader()
+    assert reader.feed(b'\x05' * 500) == []
+    assert reader.feed(b'\x00' + p.encode(p.Hello(), 1)) == [(1, p.Hello())]
+    assert reader.frame_errors == 1
+
+
+def test_unknown_type_and_bad_length_rejected():
+    with pytest.raises(p.FrameError):
+        p.decode(p.encode_packet(0x55, 0, b'')[:-1])
+    with pytest.raises(p.FrameError):
+        p.decode(p.encode_packet(p.SET_PULSE, 0, b'\x01')[:-1])
+
+
+def test_sequence_gaps_wrap():
+    tx = p.SeqCounter()
+    seqs = [tx.next() for _ in range(300)]
+    assert seqs[255] == 255 and seqs[256] == 0
+    rx = p.SeqTracker()
+    kept = [s for i, s in enumerate(seqs) if i not in (10, 11, 254, 255, 256)]
+    assert sum(rx.update(s) for s in kept) == 5 and rx.gaps == 5
+
+
+def test_board_clock_unwraps_and_takes_lowest_delay():
+    clock = p.BoardClock()
+    host0 = 1000.0
+    board0 = 2 ** 32 - 500_000          # wraps 0.5 s in
+    t_prev = None
+    for k in range(200):
+        board_us = (board0 + k * 10_000) & 0xFFFFFFFF
+        delay = 0.002 if k % 7 else 0.0005
+        t = clock.to_host(board_us, host0 + k * 0.01 + delay)
+        if t_prev is not None:
+            assert t - t_prev == pytest.approx(0.01, abs=2e-3)
+        t_prev = t
+    assert t_prev == pytest.approx(host0 + 199 * 0.01 + 0.0005, abs=3e-4)

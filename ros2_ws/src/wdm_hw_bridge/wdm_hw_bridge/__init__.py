@@ -1,0 +1,1 @@
+"""WDM hardware bridge: protocol, backends, safety logic (pure Python) and the ROS node."""

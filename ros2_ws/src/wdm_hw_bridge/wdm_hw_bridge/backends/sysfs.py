@@ -1,0 +1,165 @@
+"""Linux counter subsystem (quadrature encoder) + sysfs PWM (servo).
+
+Counter: ``<root>/bus/counter/devices/<counterN>/<countM>/{count,function,ceiling,enable}``;
+the function is set to ``quadrature x4`` and the count wraps between 0 and ``ceiling``
+(unwrapped here into a continuous count).  PWM: ``<root>/class/pwm/<pwmchipN>/export``,
+then ``pwmK/{period,duty_cycle,enable}`` in ns.  The kernel creates ``pwmK`` after the
+export write (udev may take a moment), so ``open`` waits briefly for it.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from typing import Dict, Optional
+
+from ..mapping import unwrap_delta
+from .base import Backend, BackendError, EncoderSample, PollResult
+
+QUADRATURE_X4 = 'quadrature x4'
+
+
+def _read(path: str) -> str:
+    with open(path, 'r') as fh:
+        return fh.read().strip()
+
+
+def _write(path: str, value: str) -> None:
+    with open(path, 'w') as fh:
+        fh.write(value)
+
+
+class _Count:
+    """One counter count, unwrapped."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        self.modulus = 0
+        self.last_raw: Optional[int] = None
+        self.counts = 0
+
+    def open(self) -> None:
+        if not os.path.isdir(self.path):
+            raise BackendError(f'counter count {self.path} does not exist (check sysfs_root, counter_device, '
+                               'counter_count and that the counter driver is loaded)')
+        function_file = os.path.join(self.path, 'function')
+        try:
+            if _read(function_file) != QUADRATURE_X4:
+                _write(function_file, QUADRATURE_X4)
+            function = _read(function_file)
+        except OSError as exc:
+            raise BackendError(f'cannot set {function_file} to {QUADRATURE_X4!r}: {exc}') from exc
+        if function != QUADRATURE_X4:
+            raise BackendError(f'{function_file} is {function!r}, not {QUADRATURE_X4!r}')
+        try:
+            self.modulus = int(_read(os.path.join(self.path, 'ceiling'))) + 1
+            enable = os.path.join(self.path, 'enable')
+            if os.path.exists(enable) and _read(enable) != '1':
+                _write(enable, '1')
+            raw = int(_read(os.path.join(self.path, 'count')))
+        except (OSError, ValueError) as exc:
+            raise BackendError(f'cannot read the counter at {self.path}: {exc}') from exc
+        self.last_raw = raw
+        # a count just below the ceiling is a small negative count
+        self.counts = raw - self.modulus if raw >= self.modulus // 2 else raw
+
+    def read(self) -> int:
+        raw = int(_read(os.path.join(self.path, 'count')))
+        if not 0 <= raw < self.modulus:
+            raise ValueError(f'count {raw} outside [0, {self.modulus - 1}]')
+        self.counts += unwrap_delta(raw, self.last_raw, self.modulus)
+        self.last_raw = raw
+        return self.counts
+
+
+class SysfsBackend(Backend):
+    name = 'sysfs'
+
+    def __init__(self, cfg) -> None:
+        dev = os.path.join(cfg.sysfs_root, 'bus', 'counter', 'devices', cfg.counter_device)
+        self._count = _Count(os.path.join(dev, cfg.counter_count))
+        self._wing = _Count(os.path.join(dev, cfg.wing_counter_count)) if cfg.wing_counter_count else None
+        self.has_wing = self._wing is not None
+        self._chip = os.path.join(cfg.sysfs_root, 'class', 'pwm', cfg.pwm_chip)
+        self._channel = cfg.pwm_channel
+        self._pwm = os.path.join(self._chip, f'pwm{cfg.pwm_channel}')
+        self._period_ns = int(round(1e9 / cfg.pwm_frequency_hz))
+        self._duty_ns: Optional[int] = None
+        self._enabled = False
+        self._exported = False
+        self._stats: Dict[str, int] = {'read_errors': 0, 'write_errors': 0, 'samples': 0}
+        self._open = False
+
+    def open(self, now: float) -> None:
+        self._count.open()
+        if self._wing is not None:
+            self._wing.open()
+        if not os.path.isdir(self._chip):
+            raise BackendError(f'PWM chip {self._chip} does not exist (check sysfs_root and pwm_chip)')
+        try:
+            if not os.path.isdir(self._pwm):
+                _write(os.path.join(self._chip, 'export'), str(self._channel))
+                self._exported = True
+                for _ in range(200):      # the kernel/udev creates pwmK asynchronously
+                    if os.path.exists(os.path.join(self._pwm, 'enable')):
+                        break
+                    time.sleep(0.005)
+                else:
+                    raise BackendError(f'{self._pwm} did not appear after exporting channel {self._channel}')
+            _write(os.path.join(self._pwm, 'enable'), '0')
+            duty = int(_read(os.path.join(self._pwm, 'duty_cycle')) or 0)
+            if duty > self._period_ns:
+                _write(os.path.join(self._pwm, 'duty_cycle'), '0')
+            _write(os.path.join(self._pwm, 'period'), str(self._period_ns))
+        except (OSError, ValueError) as exc:
+            raise BackendError(f'cannot configure PWM {self._pwm}: {exc}') from exc
+        self._duty_ns = None
+        self._enabled = False
+        self._open = True
+
+    def poll(self, now: float) -> PollResult:
+        res = PollResult()
+        try:
+            counts = self._count.read()
+            wing = self._wing.read() if self._wing is not None else None
+        except (OSError, ValueError) as exc:
+            self._stats['read_errors'] += 1
+            res.read_errors = 1
+            res.messages.append(f'counter read failed: {exc}')
+            return res
+        self._stats['samples'] += 1
+        res.samples.append(EncoderSample(t=now, counts=counts, wing_counts=wing))
+        return res
+
+    def set_output(self, now: float, pulse_us: Optional[float]) -> None:
+        if not self._open:
+            return
+        try:
+            if pulse_us is None:
+                if self._enabled:
+                    _write(os.path.join(self._pwm, 'enable'), '0')
+                    self._enabled = False
+                return
+            duty = int(round(pulse_us * 1000.0))
+            if duty != self._duty_ns:
+                _write(os.path.join(self._pwm, 'duty_cycle'), str(duty))
+                self._duty_ns = duty
+            if not self._enabled:
+                _write(os.path.join(self._pwm, 'enable'), '1')
+                self._enabled = True
+        except OSError:
+            self._stats['write_errors'] += 1
+            self._duty_ns = None
+
+    def close(self) -> None:
+        if self._open:
+            self.set_output(0.0, None)
+            if self._exported:
+                try:
+                    _write(os.path.join(self._chip, 'unexport'), str(self._channel))
+                except OSError:
+                    pass
+        self._open = False
+
+    def stats(self) -> Dict[str, int]:
+        return dict(self._stats)
