@@ -33,6 +33,9 @@ DATA_DIR = Path(__file__).resolve().parent / 'data'
 # Keys a data file may carry that are not dataclass fields (documentation only).
 _META_KEYS = ('base', 'description', 'design', 'source')
 
+PLANT_SETS = ('table1', 'table2', 'validation_fig4', 'experiment')
+TEST_MODELS = ('none', 'delta_wing', 'f18')
+
 
 @dataclass(frozen=True)
 class PlantParams:
@@ -193,15 +196,14 @@ def resolve_data_path(path_or_name: str) -> Path:
     return path
 
 
-def _read_yaml(path_or_name: str, param: str, _depth: int = 0) -> dict[str, Any]:
+def _read_yaml(path_or_name: str, param: str, known: tuple[str, ...], _depth: int = 0) -> dict[str, Any]:
     """Read a data file into a dict of SI field values, following ``base:`` chains."""
     if _depth > 8:
         raise ConfigError(param, f'base: chain too deep at {path_or_name!r}')
     path = resolve_data_path(path_or_name)
     if not path.is_file():
-        known = sorted(p.stem for p in DATA_DIR.glob('*.yaml'))
-        raise ConfigError(param, f'no such parameter file {str(path)!r} '
-                          f'(give a path or one of {known})')
+        raise ConfigError(param, f'no such file {str(path)!r}: give a YAML path or one of '
+                          f'{", ".join(known)}')
     try:
         raw = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError as exc:
@@ -213,7 +215,7 @@ def _read_yaml(path_or_name: str, param: str, _depth: int = 0) -> dict[str, Any]
         base = str(raw['base'])
         if '/' in base and not os.path.isabs(base):
             base = str(path.parent / base)
-        values = _read_yaml(base, param, _depth + 1)
+        values = _read_yaml(base, param, known, _depth + 1)
     own = {k: v for k, v in raw.items() if k not in _META_KEYS}
     return _merge(values, _to_si(own))
 
@@ -289,14 +291,14 @@ def load_plant_params(path_or_name: str = 'table1', **overrides: Any) -> PlantPa
     applied after the file (u_inf without q_inf keeps the file's air density).
     Raises ConfigError naming the bad key or field.
     """
-    values = _read_yaml(path_or_name, 'plant_params')
+    values = _read_yaml(path_or_name, 'plant_params', PLANT_SETS)
     values = _merge(values, _to_si(overrides))
     return _build(PlantParams, values, 'plant_params')
 
 
 def load_test_model(name_or_path: str = 'none', **overrides: Any) -> TestModel:
     """Load a TestModel ('none', 'delta_wing', 'f18' or a YAML path); ConfigError if unknown/invalid."""
-    values = _read_yaml(name_or_path, 'test_model')
+    values = _read_yaml(name_or_path, 'test_model', TEST_MODELS)
     values = _merge(values, _to_si(overrides))
     values.setdefault('name', resolve_data_path(name_or_path).stem)
     return _build(TestModel, values, 'test_model')
