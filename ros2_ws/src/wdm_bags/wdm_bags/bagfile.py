@@ -591,12 +591,15 @@ def _chunk_records(chunk: Chunk) -> List[Any]:
     return breakup_chunk(chunk, validate_crc=True)
 
 
-def recover_bag(bag_dir: Path, keep_original: bool = False) -> RecoverResult:
+def recover_bag(bag_dir: Path, keep_original: bool = False,
+                out_dir: Optional[Path] = None) -> RecoverResult:
     """Rebuild an indexed MCAP and metadata.yaml for a bag whose recorder was killed.
 
     Reads every complete record of each .mcap in ``bag_dir`` (the file may end in the
     middle of a record), writes them to a new file next to it and renames it over the
-    original (kept as ``*.mcap.orig`` with ``keep_original``).  Raises FileNotFoundError.
+    original (kept as ``*.mcap.orig`` with ``keep_original``).  With ``out_dir`` (e.g. when
+    the original's disk is full) the recovered bag goes to that new directory instead and
+    the original stays untouched.  Raises FileNotFoundError / OSError.
     """
     bag_dir = Path(bag_dir)
     candidates = sorted(p for p in bag_dir.glob('*.mcap'))
@@ -623,7 +626,13 @@ def recover_bag(bag_dir: Path, keep_original: bool = False) -> RecoverResult:
     messages = [m for m in messages if m.channel_id in channels]
     messages.sort(key=lambda m: m.log_time)
 
-    tmp = src.with_suffix('.mcap.recovering')
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=False)
+        dst = out_dir / f'{out_dir.name}_0.mcap'
+    else:
+        dst = src
+    tmp = dst.with_suffix('.mcap.recovering')
     with open(tmp, 'wb') as handle:
         writer = Writer(handle, compression=CompressionType.ZSTD)
         writer.start(profile='ros2', library=LIBRARY + ' (recovered)')
@@ -657,15 +666,15 @@ def recover_bag(bag_dir: Path, keep_original: bool = False) -> RecoverResult:
             topics[msg.channel_id].message_count += 1
         start = messages[0].log_time if messages else 0
         end = messages[-1].log_time if messages else 0
-        files = [(src.name, start, end - start, len(messages))]
+        files = [(dst.name, start, end - start, len(messages))]
         info = build_metadata(files, list(topics.values()), custom)
         writer.add_metadata('rosbag2', {'serialized_metadata': yamlout.dump(info)})
         writer.finish()
         handle.flush()
         os.fsync(handle.fileno())
-    if keep_original:
+    if keep_original and out_dir is None:
         os.replace(src, src.with_suffix('.mcap.orig'))
-    os.replace(tmp, src)
-    write_metadata_yaml(bag_dir, info)
-    return RecoverResult(bag_dir, src, len(messages),
+    os.replace(tmp, dst)
+    write_metadata_yaml(dst.parent, info)
+    return RecoverResult(dst.parent, dst, len(messages),
                          {t.name: t.message_count for t in topics.values()}, truncated, error)

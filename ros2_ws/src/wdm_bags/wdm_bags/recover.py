@@ -17,9 +17,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument('bag', help='bag directory (holding the .mcap)')
     p.add_argument('--keep-original', action='store_true',
                    help='keep the damaged file as *.mcap.orig')
+    p.add_argument('-o', '--output',
+                   help='write the recovered bag to this new directory (original untouched)')
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        res = recover_bag(Path(args.bag), keep_original=args.keep_original)
+        res = recover_bag(Path(args.bag), keep_original=args.keep_original,
+                          out_dir=Path(args.output) if args.output else None)
     except (FileNotFoundError, OSError) as exc:
         print(f'recover: {exc}', file=sys.stderr)
         return 1
