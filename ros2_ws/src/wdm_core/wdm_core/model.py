@@ -88,9 +88,10 @@ def lift_coefficient(alpha: float, p: PlantParams) -> float:
 
     Linear, C_L = lift_slope * alpha, as the paper assumes.  With stall_enabled,
     a C1 smoothstep blend over |alpha| in [stall_angle - stall_width,
-    stall_angle + stall_width] (default 9..12 deg) into a flat-plate post-stall
-    lift post_stall_lift * sin(2 alpha): below 9 deg it is exactly linear, at
-    15 deg C_L drops from the linear 1.0 to 0.5 (NACA 0012 near Re 1e5).
+    stall_angle + stall_width] (default 9.5..12.5 deg) into a flat-plate post-stall
+    lift post_stall_lift * sin(2 alpha): below 9.5 deg it is exactly linear
+    (C_L peaks at about 0.65 near 10 deg), at 15 deg C_L = 0.5 instead of the
+    linear 1.0 (NACA 0012 near Re 1e5 stalls at about 10-11 deg).
     """
     linear = p.lift_slope * alpha
     if not p.stall_enabled:

@@ -72,7 +72,7 @@ class PlantParams:
     damping_scale: float = 1.0
     angle_offset: float = 0.0
     stall_enabled: bool = False
-    stall_angle: float = math.radians(10.5)
+    stall_angle: float = math.radians(11.0)
     stall_width: float = math.radians(1.5)
     post_stall_lift: float = 1.0
     arm_normal_cda: float = 0.0

@@ -17,7 +17,7 @@ damping_scale: 1.0     # scale on the induced angle alpha_i (Figs. 4-5 use 1.5)
 angle_offset_deg: 0.0  # added to the measured pitch angle (Figs. 4-5 use 0.47)
 # Not in Table 1 (the paper's simulation had none of these): off by default.
 stall_enabled: false   # linear lift, as the paper assumes
-stall_angle_deg: 10.5  # NACA 0012 near Re 1e5 stalls at about 10-11 deg
+stall_angle_deg: 11.0  # NACA 0012 near Re 1e5 stalls at about 10-11 deg (lift peaks near 10 deg)
 stall_width_deg: 1.5   # half width of the smooth lift break
 post_stall_lift: 1.0   # post-stall C_L = 1.0 sin(2 alpha) (flat plate)
 arm_normal_cda: 0.0    # C_n * A of arm + servo for N_arm, m^2 ("no terms for drag on the arm or servo")
