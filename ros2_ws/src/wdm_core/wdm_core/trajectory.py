@@ -69,9 +69,10 @@ PRESETS: dict[str, TrajectoryParams] = {
     # Fig. 13: same amplitudes, about twice the rates (peak about 53 deg/s).
     'high_rate': TrajectoryParams(theta0=math.radians(15.0), a1=math.radians(10.0), f1=0.4,
                                   a2=math.radians(4.0), f2=1.1),
-    # Fig. 14: faster than Fig. 12 and larger than Fig. 13 (range 6..38 deg, peak about 75 deg/s).
-    'large_high_rate': TrajectoryParams(theta0=math.radians(22.0), a1=math.radians(18.0), f1=0.4,
-                                        a2=math.radians(4.0), f2=1.2),
+    # Fig. 14: faster than Fig. 12 and larger than Fig. 13 (range 0..38 deg, peak about 65 deg/s); near the
+    # rig's reach at 18.4 m/s: holding 38 deg needs phi = -37 deg of the servo's +-45 deg.
+    'large_high_rate': TrajectoryParams(theta0=math.radians(19.0), a1=math.radians(15.0), f1=0.4,
+                                        a2=math.radians(4.0), f2=1.1),
 }
 
 

@@ -1,0 +1,299 @@
+"""Headless batch runner: the plant and the adaptive controller in one loop, no DDS.
+
+The loop is the lockstep ROS run's, step for step (TEAM_NOTES "Lockstep protocol"):
+
+    k = 0: the plant at rest at t_0 = 0
+    repeat: sample at t_k (stamp rounded to ns) -> controller.step(t_k, encoder angle) -> phi
+            t_(k+1) = (k + 1) * step_period; stop if t_(k+1) > max_sim_time
+            plant.advance(phi, t_(k+1))
+
+with the same configuration files the ROS nodes read (``plant_sim:`` and ``adaptive_controller:``
+``ros__parameters`` blocks, layered in order), so a batch run and a lockstep ROS run agree to
+rounding (the integration test checks 1e-6 rad).
+
+CLI (console script ``wdm_batch``)::
+
+    wdm_batch --experiment delta_adaptive --cycles 8 [--out DIR] [--set g1=0.008 ...] [--plant-set ...]
+    wdm_batch --params base.yaml --params exp.yaml --cycles 4 --sweep g1=0.008,0.08 --sweep adaptation_units=rad,deg
+
+Angles inside are rad; the summaries print degrees.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import itertools
+import json
+import math
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Optional, Sequence
+
+from wdm_core.control import (AdaptiveController, StepResult, load_params_yaml, save_estimates_yaml,
+                              settings_from_params)
+from wdm_core.errors import ConfigError
+from wdm_core.sim_config import build_plant, plant_sim_config
+
+#: Experiments of issue 3 (files ``<name>.yaml`` in wdm_controller's config/).
+EXPERIMENTS = ('delta_nonadaptive', 'delta_adaptive', 'delta_high_rate', 'delta_large_high_rate',
+               'f18_no_inertia', 'f18_adaptive')
+
+
+@dataclass
+class CycleStats:
+    """Tracking-error statistics of one maneuver cycle (deg) and the estimates at its end."""
+
+    cycle: int
+    t_end: float            # s
+    rms_deg: float
+    max_deg: float
+    rms_true_deg: float     # with the true (unquantized) angle
+    saturated: int          # steps with phi clipped
+    updates: int            # steps with an estimate update
+    beta: tuple[float, ...]
+    inertia_ratio: float
+
+
+@dataclass
+class BatchResult:
+    """A finished run: per-step rows (SI), per-cycle statistics, final estimates."""
+
+    rows: list[dict[str, float]] = field(default_factory=list)
+    cycles: list[CycleStats] = field(default_factory=list)
+    estimates: dict[str, Any] = field(default_factory=dict)
+    steps: int = 0
+
+    def steady_state(self, tol_deg: float = 0.05, rel: float = 0.15) -> tuple[float, float]:
+        """(steady-state RMS (deg): mean of the last two cycles, time to steady state (s)).
+
+        Time to steady state: the start of the first cycle from which every cycle's RMS stays within
+        rel*steady + tol_deg of the steady value (0.0 when the first cycle already is).
+        """
+        full = [c for c in self.cycles if c.rms_deg == c.rms_deg]
+        if not full:
+            return math.nan, math.nan
+        tail = full[-2:]
+        steady = sum(c.rms_deg for c in tail) / len(tail)
+        bound = steady * (1.0 + rel) + tol_deg
+        start = len(full) - 1
+        while start > 0 and full[start - 1].rms_deg <= bound:
+            start -= 1
+        t_start = full[start - 1].t_end if start > 0 else 0.0
+        return steady, t_start
+
+
+def merged_params(files: Sequence[str], node: str, overrides: Optional[dict[str, Any]] = None) -> dict[str, Any]:
+    """Parameters of ``node`` from ROS params files (later files win), then overrides."""
+    values: dict[str, Any] = {}
+    for path in files:
+        values.update(load_params_yaml(path, node))
+    values.update(overrides or {})
+    return values
+
+
+def config_dirs() -> list[Path]:
+    """Where experiment/params files are looked up: the source tree (WDM_ROOT) and the install shares."""
+    dirs = []
+    root = os.environ.get('WDM_ROOT')
+    if root:
+        dirs += [Path(root) / 'ros2_ws/src/wdm_controller/config', Path(root) / 'ros2_ws/src/wdm_plant_sim/config']
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        if (parent / 'wdm_controller/config').is_dir():
+            dirs += [parent / 'wdm_controller/config', parent / 'wdm_plant_sim/config']
+            break
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        if prefix:
+            dirs += [Path(prefix) / 'share/wdm_controller/config', Path(prefix) / 'share/wdm_plant_sim/config']
+    return dirs
+
+
+def find_config(name: str) -> str:
+    """Path of a params file: a path as given, else ``<name>.yaml`` in :func:`config_dirs`."""
+    if os.path.isfile(name):
+        return name
+    for d in config_dirs():
+        candidate = d / (name if name.endswith('.yaml') else name + '.yaml')
+        if candidate.is_file():
+            return str(candidate)
+    raise ConfigError('params', f'no params file {name!r} (looked in {[str(d) for d in config_dirs()]})')
+
+
+def experiment_files(name: str) -> list[str]:
+    """The params files of an experiment, in the order the ROS run passes them to both nodes."""
+    if name not in EXPERIMENTS:
+        raise ConfigError('experiment', f'unknown experiment {name!r}; choose one of {list(EXPERIMENTS)}')
+    return [find_config('plant_sim'), find_config('adaptive_controller'), find_config(name)]
+
+
+def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duration: Optional[float] = None,
+        cycles: Optional[float] = None, keep_rows: bool = True,
+        controller: Optional[AdaptiveController] = None) -> BatchResult:
+    """Run plant + controller as the lockstep ROS run does; duration (s) or cycles (maneuvers).
+
+    ``plant_values``/``controller_values``: the plant_sim / adaptive_controller parameters (ROS names).
+    The run ends at max_sim_time_s = duration (or cycles * maneuver period); the last sample is the
+    one at or before it, as in the plant node.
+    """
+    settings = settings_from_params(controller_values)
+    ctl = controller if controller is not None else settings.make_controller()
+    if duration is None:
+        duration = (cycles if cycles is not None else 1.0) * ctl.trajectory.params.period
+    plant_values = {**plant_values, 'lockstep': True, 'max_sim_time_s': float(duration)}
+    pcfg = plant_sim_config(plant_values)
+    plant = build_plant(pcfg)
+    result = BatchResult()
+    acc: dict[int, list[float]] = {}
+    k = 0
+    t_start_ns: Optional[int] = None
+    while True:
+        s = plant.sample()
+        ns = int(round(s.t * 1e9))            # the stamp the plant node publishes (wdm_ros.time.to_stamp)
+        if t_start_ns is None:
+            t_start_ns = ns
+        res = ctl.step((ns - t_start_ns) * 1e-9, s.theta_measured, True)
+        _accumulate(acc, res, s.theta_true)
+        if keep_rows:
+            result.rows.append(_row(ns, res, s.theta_true, s.phi_measured))
+        t_next = (k + 1) * pcfg.step_period
+        if pcfg.max_sim_time > 0.0 and t_next > pcfg.max_sim_time + 1e-12:
+            break
+        plant.advance(res.phi, t_next)
+        k += 1
+    result.steps = k + 1
+    period = ctl.trajectory.params.period
+    for c in sorted(acc):
+        a = acc[c]
+        n = a[0]
+        full = (c + 1) * period <= duration + 1e-9
+        result.cycles.append(CycleStats(
+            cycle=c, t_end=min((c + 1) * period, duration),
+            rms_deg=math.degrees(math.sqrt(a[1] / n)) if full else math.nan,
+            max_deg=math.degrees(a[2]) if full else math.nan,
+            rms_true_deg=math.degrees(math.sqrt(a[3] / n)) if full else math.nan,
+            saturated=int(a[4]), updates=int(a[5]), beta=tuple(a[6]), inertia_ratio=a[7]))
+    result.estimates = ctl.estimates()
+    return result
+
+
+def _accumulate(acc: dict[int, list], res: StepResult, theta_true: float) -> None:
+    a = acc.setdefault(res.cycle, [0, 0.0, 0.0, 0.0, 0, 0, (), 1.0])
+    a[0] += 1
+    a[1] += res.e * res.e
+    a[2] = max(a[2], abs(res.e))
+    a[3] += (res.theta_d - theta_true) ** 2
+    a[4] += res.saturated
+    a[5] += res.updated
+    a[6] = res.beta
+    a[7] = res.inertia_ratio
+
+
+ROW_FIELDS = ('stamp_ns', 't', 'theta', 'theta_true', 'theta_dot', 'theta_ddot', 'theta_d', 'theta_d_dot',
+              'theta_d_ddot', 'e', 'e1', 'xi', 'phi_cmd', 'phi', 'phi_measured', 'saturated', 'beta0', 'beta1',
+              'beta2', 'beta3', 'inertia_ratio', 'in_deadband', 'updated', 'cycle')
+
+
+def _row(ns: int, r: StepResult, theta_true: float, phi_measured: float) -> dict[str, float]:
+    return {'stamp_ns': ns, 't': r.t, 'theta': r.theta, 'theta_true': theta_true, 'theta_dot': r.theta_dot,
+            'theta_ddot': r.theta_ddot, 'theta_d': r.theta_d, 'theta_d_dot': r.theta_d_dot,
+            'theta_d_ddot': r.theta_d_ddot, 'e': r.e, 'e1': r.e1, 'xi': r.xi, 'phi_cmd': r.phi_cmd, 'phi': r.phi,
+            'phi_measured': phi_measured, 'saturated': int(r.saturated), 'beta0': r.beta[0], 'beta1': r.beta[1],
+            'beta2': r.beta[2], 'beta3': r.beta[3], 'inertia_ratio': r.inertia_ratio,
+            'in_deadband': int(r.in_deadband), 'updated': int(r.updated), 'cycle': r.cycle}
+
+
+def write_csv(path: str, rows: Iterable[dict[str, float]]) -> None:
+    """Per-step rows to CSV (SI units, stamp in ns)."""
+    with open(path, 'w', newline='', encoding='utf-8') as fh:
+        w = csv.DictWriter(fh, fieldnames=ROW_FIELDS)
+        w.writeheader()
+        for row in rows:
+            w.writerow(row)
+
+
+def summary_dict(result: BatchResult) -> dict[str, Any]:
+    """JSON-ready summary: cycles (deg), steady state, final estimates."""
+    steady, t_ss = result.steady_state()
+    return {'steps': result.steps, 'steady_rms_deg': steady, 'time_to_steady_s': t_ss,
+            'estimates': result.estimates,
+            'cycles': [{'cycle': c.cycle, 't_end': c.t_end, 'rms_deg': c.rms_deg, 'max_deg': c.max_deg,
+                        'rms_true_deg': c.rms_true_deg, 'saturated_steps': c.saturated, 'updates': c.updates,
+                        'beta': list(c.beta), 'inertia_ratio': c.inertia_ratio} for c in result.cycles]}
+
+
+def format_summary(name: str, result: BatchResult) -> str:
+    """Human-readable per-cycle table (deg) and the final estimates."""
+    lines = [f'{name}: {result.steps} steps',
+             ' cycle   t_end_s   rms_deg   max_deg  rms_true  sat  updates  inertia_ratio  beta (N*m)']
+    for c in result.cycles:
+        lines.append(f' {c.cycle:5d} {c.t_end:9.1f} {c.rms_deg:9.3f} {c.max_deg:9.3f} {c.rms_true_deg:9.3f} '
+                     f'{c.saturated:4d} {c.updates:8d} {c.inertia_ratio:14.3f}  '
+                     + ' '.join(f'{b:+.3f}' for b in c.beta))
+    steady, t_ss = result.steady_state()
+    lines.append(f' steady-state rms {steady:.3f} deg, reached at {t_ss:.1f} s; estimates {result.estimates}')
+    return '\n'.join(lines)
+
+
+def _parse_sets(items: Sequence[str]) -> dict[str, Any]:
+    import yaml
+    out: dict[str, Any] = {}
+    for item in items:
+        if '=' not in item:
+            raise ConfigError('set', f'expected key=value, got {item!r}')
+        key, value = item.split('=', 1)
+        out[key.strip()] = yaml.safe_load(value)
+    return out
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """CLI entry point (console script ``wdm_batch``); returns the exit code (2 = bad configuration)."""
+    ap = argparse.ArgumentParser(prog='wdm_batch', description=__doc__.split('\n\n')[0])
+    ap.add_argument('--experiment', help=f'one of {", ".join(EXPERIMENTS)} (its params files)')
+    ap.add_argument('--params', action='append', default=[], help='ROS params file (repeatable, later wins)')
+    ap.add_argument('--cycles', type=float, default=None, help='maneuver cycles to run (default 8)')
+    ap.add_argument('--duration', type=float, default=None, help='seconds to run (instead of --cycles)')
+    ap.add_argument('--set', action='append', default=[], help='controller parameter override key=value')
+    ap.add_argument('--plant-set', action='append', default=[], help='plant parameter override key=value')
+    ap.add_argument('--sweep', action='append', default=[], help='controller key=v1,v2,... (grid over all)')
+    ap.add_argument('--warm', help='estimates YAML to start from (sets estimates_file)')
+    ap.add_argument('--out', help='directory for steps.csv, summary.json, estimates.yaml')
+    args = ap.parse_args(argv)
+    try:
+        files = experiment_files(args.experiment) if args.experiment else []
+        files += [find_config(p) for p in args.params]
+        if not files:
+            raise ConfigError('experiment', 'give --experiment NAME or --params FILE')
+        plant_values = merged_params(files, 'plant_sim', _parse_sets(args.plant_set))
+        ctl_values = merged_params(files, 'adaptive_controller', _parse_sets(args.set))
+        if args.warm:
+            ctl_values['estimates_file'] = args.warm
+        cycles = args.cycles if args.cycles is not None or args.duration is not None else 8.0
+        grid = []
+        for item in args.sweep:
+            if '=' not in item:
+                raise ConfigError('sweep', f'expected key=v1,v2,..., got {item!r}')
+            key, values = item.split('=', 1)
+            grid.append([(key, _parse_sets([f'{key}={v}'])[key]) for v in values.split(',')])
+        name = args.experiment or ' + '.join(args.params)
+        for combo in itertools.product(*grid) if grid else [()]:
+            values = {**ctl_values, **dict(combo)}
+            result = run(plant_values, values, duration=args.duration, cycles=cycles, keep_rows=bool(args.out))
+            label = name + (' [' + ', '.join(f'{k}={v}' for k, v in combo) + ']' if combo else '')
+            print(format_summary(label, result), flush=True)
+            if args.out and not grid:
+                os.makedirs(args.out, exist_ok=True)
+                write_csv(os.path.join(args.out, 'steps.csv'), result.rows)
+                with open(os.path.join(args.out, 'summary.json'), 'w', encoding='utf-8') as fh:
+                    json.dump({'name': name, 'files': files, **summary_dict(result)}, fh, indent=1)
+                save_estimates_yaml(os.path.join(args.out, 'estimates.yaml'), result.estimates)
+                print(f'wrote {args.out}/steps.csv, summary.json, estimates.yaml')
+    except ConfigError as exc:
+        print(f'wdm_batch: {exc}', file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,476 @@
+"""The paper's adaptive feedback-linearizing controller ("Control and Adaptation Laws").
+
+Plant, in the paper's modified state equation (SI units):
+
+    J theta_ddot = xi + M_a1(theta, theta_dot) + M_g(theta) + M_m(theta, theta_dot),   xi = M_a2 phi
+
+Control law (``pd_form='inertia_scaled'``, the Eq. (3) form; see docs/controller.md (a)):
+
+    xi = J_bar (theta_d_ddot + kd e_dot + kp e) - M_a1k - M_gk - beta_bar . F
+    F  = [cos(theta + psi), -theta cos(theta), -(theta_dot/U) cos(theta), theta |theta| cos(theta)]
+    phi = xi / M_a2, clipped to the servo travel
+
+with e = theta_d - theta (rad), J_bar = inertia_ratio * J_nom, the known terms M_a1k, M_a2, M_gk
+from Table 2 (``wdm_core.model.known_aero_moment_split`` / ``gravity_moment``).  ``pd_form='literal'``
+is the law as printed in the text, xi = J_bar theta_d_ddot + kp e + kd e_dot - ...
+
+Adaptation, forward Euler at T, only while |e| >= deadband, enabled and the step not saturated:
+
+    e1 = e_dot + ke e
+    beta_bar      += T * (-g1 F e1_a)
+    inertia_ratio += T * ( g2 (1/J_bar) theta_ddot e1_a)
+
+e1_a is e1 in the units chosen by ``adaptation_units`` ('rad': rad/s, 'deg': deg/s; reading (b)).
+The signs are those a Lyapunov argument gives for e = theta_d - theta (the printed signs,
++g1 F e1 and -g2 theta_ddot e1 / J_bar, belong to the convention e = theta - theta_d of Sastry and
+Bodson; with e = theta_d - theta they drive the estimates away: docs/controller.md).
+``update_sign='paper'`` reproduces the printed signs for that comparison.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any, Optional
+
+from wdm_core import model
+from wdm_core.errors import ConfigError
+from wdm_core.estimator import DEFAULT_CUTOFF_HZ, DEFAULT_PERIOD, Estimator
+from wdm_core.params import PlantParams
+from wdm_core.trajectory import Trajectory
+
+N_BETA = 4
+
+
+# ----------------------------------------------------------------------------- SPR check
+@dataclass(frozen=True)
+class SprReport:
+    """Result of the positive-realness test of G(s) = (s + ke)/(s^2 + kd s + kp) (gains in 1/s, 1/s^2, 1/s).
+
+    ``strict``: Ioannou-Tao SPR (Hurwitz, Re G(jw) > 0, lim w^2 Re G(jw) = kd - ke > 0).
+    ``accepted``: the Lyapunov argument holds: Hurwitz, ke > 0 and kd >= ke.  At kd == ke, G is
+    positive real but not strictly; the KYP matrices P = [[ke kd + kp, ke], [ke, 1]] > 0,
+    Q = diag(2 ke kp, 2 (kd - ke)) >= 0 still give V_dot = -2 ke kp e^2 <= 0 with (A, Q) observable,
+    so e -> 0 (Barbalat); accepted with a warning.
+    """
+
+    kp: float
+    kd: float
+    ke: float
+    strict: bool
+    accepted: bool
+    margin: float
+    message: str
+
+
+def spr_report(kp: float, kd: float, ke: float) -> SprReport:
+    """Check (s + ke)/(s^2 + kd s + kp); kp in 1/s^2, kd and ke in 1/s (error-dynamics gains)."""
+    values = {'kp': kp, 'kd': kd, 'ke': ke}
+    for name, value in values.items():
+        if not math.isfinite(value) or value <= 0.0:
+            return SprReport(kp, kd, ke, False, False, math.nan,
+                             f'{name} = {value!r} must be > 0 (s^2 + kd s + kp Hurwitz, zero -ke in the left half plane)')
+    margin = kd - ke
+    if margin < 0.0:
+        return SprReport(kp, kd, ke, False, False, margin,
+                         f'kd = {kd:g} < ke = {ke:g}: Re G(jw) = (ke kp + (kd - ke) w^2)/|den|^2 turns negative '
+                         f'above w = {math.sqrt(ke * kp / -margin):.3g} rad/s, G is not positive real; choose kd >= ke')
+    if margin == 0.0:
+        return SprReport(kp, kd, ke, False, True, margin,
+                         f'kd = ke = {ke:g}: positive real but not strictly (w^2 Re G(jw) -> kd - ke = 0); '
+                         'accepted: V_dot = -2 ke kp e^2 <= 0 still gives e -> 0')
+    return SprReport(kp, kd, ke, True, True, margin, f'SPR, margin kd - ke = {margin:g}')
+
+
+def require_spr(kp: float, kd: float, ke: float, param: str = 'kd') -> SprReport:
+    """Raise ConfigError(param) when the gains are refused (see :class:`SprReport`), else return the report."""
+    report = spr_report(kp, kd, ke)
+    if not report.accepted:
+        bad = param
+        for name, value in (('kp', kp), ('kd', kd), ('ke', ke)):
+            if not math.isfinite(value) or value <= 0.0:
+                bad = name
+                break
+        raise ConfigError(bad, 'SPR condition violated: ' + report.message)
+    return report
+
+
+# ----------------------------------------------------------------------------- configuration
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Controller settings (SI units; gains as the paper's numbers, read as documented in docs/controller.md)."""
+
+    kp: float = 180.0                      # 1/s^2 (error dynamics; times J_bar in 'inertia_scaled')
+    kd: float = 8.0                        # 1/s
+    ke: float = 8.0                        # 1/s
+    g1: float = 0.08                       # beta rate per (F * e1_a), N*m/s per adaptation-unit
+    g2: float = 0.0                        # inertia-ratio rate per (theta_ddot e1_a / J_bar)
+    deadband: float = math.radians(1.4)    # rad; no update while |e| < deadband
+    period: float = DEFAULT_PERIOD         # s
+    cutoff_hz: float = DEFAULT_CUTOFF_HZ   # Hz, estimator filters
+    j_nom: float = 0.0                     # kg*m^2; 0 = known_terms.inertia (Table 2: 0.109)
+    pd_form: str = 'inertia_scaled'        # 'inertia_scaled' (Eq. 3) | 'literal'
+    adaptation_units: str = 'rad'          # 'rad' | 'deg': units of e1 in the update laws
+    update_sign: str = 'lyapunov'          # 'lyapunov' | 'paper' (the printed signs)
+    saturation_policy: str = 'skip'        # 'skip': no update on a clipped step | 'update'
+    inertia_regressor: str = 'measured'    # 'measured': theta_ddot estimate (paper) | 'desired': theta_d_ddot
+    phi_min: float = math.radians(-45.0)   # rad, servo travel
+    phi_max: float = math.radians(45.0)    # rad
+    adapt: bool = True
+    beta0: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)   # N*m
+    inertia_ratio0: float = 1.0
+    projection: bool = False
+    inertia_ratio_min: float = 0.3
+    inertia_ratio_max: float = 3.0
+    beta_bound: float = 5.0                # N*m, |beta_i| <= beta_bound when projection is on
+
+    def validate(self) -> None:
+        """Raise ConfigError naming the first invalid field (including the SPR condition)."""
+        for name in ('kp', 'kd', 'ke', 'g1', 'g2', 'deadband', 'period', 'cutoff_hz', 'j_nom', 'phi_min',
+                     'phi_max', 'inertia_ratio0', 'inertia_ratio_min', 'inertia_ratio_max', 'beta_bound'):
+            if not math.isfinite(getattr(self, name)):
+                raise ConfigError(name, f'must be finite, got {getattr(self, name)!r}')
+        for name in ('g1', 'g2', 'deadband', 'j_nom'):
+            if getattr(self, name) < 0.0:
+                raise ConfigError(name, f'must be >= 0, got {getattr(self, name)}')
+        if self.period <= 0.0:
+            raise ConfigError('period', f'must be > 0 s, got {self.period}')
+        if self.pd_form not in ('inertia_scaled', 'literal'):
+            raise ConfigError('pd_form', f"must be 'inertia_scaled' or 'literal', got {self.pd_form!r}")
+        if self.adaptation_units not in ('rad', 'deg'):
+            raise ConfigError('adaptation_units', f"must be 'rad' or 'deg', got {self.adaptation_units!r}")
+        if self.update_sign not in ('lyapunov', 'paper'):
+            raise ConfigError('update_sign', f"must be 'lyapunov' or 'paper', got {self.update_sign!r}")
+        if self.inertia_regressor not in ('measured', 'desired'):
+            raise ConfigError('inertia_regressor', f"must be 'measured' or 'desired', got {self.inertia_regressor!r}")
+        if self.saturation_policy not in ('skip', 'update'):
+            raise ConfigError('saturation_policy', f"must be 'skip' or 'update', got {self.saturation_policy!r}")
+        if not self.phi_min < self.phi_max:
+            raise ConfigError('phi_max', f'must exceed phi_min ({self.phi_min} rad), got {self.phi_max}')
+        if len(self.beta0) != N_BETA or not all(math.isfinite(b) for b in self.beta0):
+            raise ConfigError('beta0', f'must be {N_BETA} finite numbers (N*m), got {self.beta0!r}')
+        if self.inertia_ratio0 <= 0.0:
+            raise ConfigError('inertia_ratio0', f'must be > 0, got {self.inertia_ratio0}')
+        if not 0.0 < self.inertia_ratio_min < self.inertia_ratio_max:
+            raise ConfigError('inertia_ratio_min', 'need 0 < inertia_ratio_min < inertia_ratio_max')
+        if self.beta_bound <= 0.0:
+            raise ConfigError('beta_bound', f'must be > 0 N*m, got {self.beta_bound}')
+        kp, kd = self.kp, self.kd
+        if self.pd_form == 'literal':
+            # Error dynamics J s^2 + kd s + kp: the SPR test applies to kd/J, kp/J.
+            j = self.j_nom if self.j_nom > 0.0 else 1.0
+            kp, kd = kp / j, kd / j
+        require_spr(kp, kd, self.ke)
+
+
+def basis(theta: float, theta_dot: float, psi: float, u_inf: float) -> tuple[float, float, float, float]:
+    """The paper's four basis functions F (theta in rad, theta_dot in rad/s, psi in rad, u_inf in m/s).
+
+    The unknown moment is modelled as beta . F (N*m), F dimensionless except F[2] in rad/m.
+    """
+    c = math.cos(theta)
+    return (math.cos(theta + psi), -theta * c, -(theta_dot / u_inf) * c, theta * abs(theta) * c)
+
+
+# ----------------------------------------------------------------------------- the law
+@dataclass(frozen=True)
+class StepResult:
+    """One control step: angles rad, rates rad/s, accelerations rad/s^2, moments N*m, time s."""
+
+    t: float
+    theta: float
+    theta_dot: float
+    theta_ddot: float
+    theta_d: float
+    theta_d_dot: float
+    theta_d_ddot: float
+    e: float
+    e_dot: float
+    e1: float
+    xi: float
+    phi_cmd: float          # before saturation
+    phi: float              # sent to the servo (saturated)
+    saturated: bool
+    m_a2: float             # N*m/rad
+    beta: tuple[float, float, float, float]     # after this step's update
+    inertia_ratio: float
+    inertia: float          # kg*m^2
+    adapting: bool
+    in_deadband: bool
+    updated: bool
+    cycle: int
+
+
+def control_law(theta: float, theta_dot: float, theta_d: float, theta_d_dot: float, theta_d_ddot: float,
+                beta: tuple[float, ...], inertia: float, kp: float, kd: float, known: PlantParams,
+                pd_form: str = 'inertia_scaled') -> tuple[float, float, tuple[float, float, float, float]]:
+    """xi (N*m), M_a2 (N*m/rad) and F for the state (rad, rad/s), reference (rad, rad/s, rad/s^2),
+    estimates beta (N*m) and inertia J_bar (kg*m^2), with the known terms ``known`` (Table 2)."""
+    e = theta_d - theta
+    e_dot = theta_d_dot - theta_dot
+    m_a1k, m_a2 = model.known_aero_moment_split(theta, theta_dot, known)
+    m_gk = model.gravity_moment(theta, known)
+    f = basis(theta, theta_dot, known.psi, known.u_inf)
+    if pd_form == 'inertia_scaled':
+        xi = inertia * (theta_d_ddot + kd * e_dot + kp * e)
+    else:
+        xi = inertia * theta_d_ddot + kp * e + kd * e_dot
+    xi -= m_a1k + m_gk + sum(b * fi for b, fi in zip(beta, f))
+    return xi, m_a2, f
+
+
+class AdaptiveController:
+    """The adaptive controller: estimator + trajectory + control law + update laws.
+
+    ``step(t, theta)`` takes the encoder angle (rad) at time t (s), one call per sample period.
+    """
+
+    def __init__(self, config: ControllerConfig, known_terms: PlantParams,
+                 trajectory: Optional[Trajectory] = None) -> None:
+        config.validate()
+        self.config = config
+        self.known = known_terms
+        self.j_nom = config.j_nom if config.j_nom > 0.0 else known_terms.inertia
+        if not self.j_nom > 0.0:
+            raise ConfigError('j_nom', f'nominal inertia must be > 0 kg*m^2, got {self.j_nom}')
+        self.trajectory = trajectory if trajectory is not None else Trajectory.preset('baseline')
+        self.estimator = Estimator(config.period, config.cutoff_hz)
+        self.adapting = config.adapt
+        self.beta: list[float] = list(config.beta0)
+        self.inertia_ratio = config.inertia_ratio0
+
+    # -- estimates
+    def reset_estimates(self) -> None:
+        """Back to the configured initial estimates (beta0, inertia_ratio0)."""
+        self.beta = list(self.config.beta0)
+        self.inertia_ratio = self.config.inertia_ratio0
+
+    def estimates(self) -> dict[str, Any]:
+        """Current estimates: beta (N*m, list of 4), inertia_ratio, inertia (kg*m^2), j_nom (kg*m^2)."""
+        return {'beta': [float(b) for b in self.beta], 'inertia_ratio': float(self.inertia_ratio),
+                'inertia': float(self.inertia_ratio * self.j_nom), 'j_nom': float(self.j_nom)}
+
+    def load_estimates(self, data: dict[str, Any], source: str = 'estimates') -> None:
+        """Set the estimates from a dict as written by :meth:`estimates` (warm start); ConfigError(source) if bad."""
+        try:
+            beta = [float(b) for b in data['beta']]
+            ratio = float(data['inertia_ratio'])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ConfigError(source, f'needs beta (4 numbers) and inertia_ratio: {exc}') from None
+        if len(beta) != N_BETA or not all(math.isfinite(b) for b in beta) or not (math.isfinite(ratio) and ratio > 0):
+            raise ConfigError(source, f'beta must be 4 finite numbers and inertia_ratio > 0, got {beta}, {ratio}')
+        self.beta = beta
+        self.inertia_ratio = ratio
+
+    # -- the step
+    def step(self, t: float, theta: float, new_sample: bool = True) -> StepResult:
+        """One control step at time t (s) with the measured angle theta (rad).
+
+        ``new_sample=False`` (a timer step that found no newer encoder sample) keeps the estimator's
+        rates instead of feeding it a repeated angle.
+        """
+        cfg = self.config
+        if new_sample or not self.estimator.started:
+            theta_dot, theta_ddot = self.estimator.update(theta)
+        else:
+            theta_dot, theta_ddot = self.estimator.theta_dot, self.estimator.theta_ddot
+        theta_d, theta_d_dot, theta_d_ddot = self.trajectory.evaluate(t)
+        e = theta_d - theta
+        e_dot = theta_d_dot - theta_dot
+        e1 = e_dot + cfg.ke * e
+        inertia = self.inertia_ratio * self.j_nom
+        xi, m_a2, f = control_law(theta, theta_dot, theta_d, theta_d_dot, theta_d_ddot, self.beta, inertia,
+                                  cfg.kp, cfg.kd, self.known, cfg.pd_form)
+        if abs(m_a2) > 1e-9:
+            phi_cmd = xi / m_a2
+        else:   # no authority: push towards the requested moment's side
+            phi_cmd = math.copysign(math.inf, xi * m_a2) if xi != 0.0 else 0.0
+        phi = min(max(phi_cmd, cfg.phi_min), cfg.phi_max)
+        saturated = phi != phi_cmd
+        in_deadband = abs(e) < cfg.deadband
+        update = self.adapting and not in_deadband and not (saturated and cfg.saturation_policy == 'skip')
+        if update:
+            self._update(f, e1, theta_ddot if cfg.inertia_regressor == 'measured' else theta_d_ddot, inertia)
+        return StepResult(t, theta, theta_dot, theta_ddot, theta_d, theta_d_dot, theta_d_ddot, e, e_dot, e1,
+                          xi, phi_cmd, phi, saturated, m_a2, tuple(self.beta), self.inertia_ratio,
+                          self.inertia_ratio * self.j_nom, self.adapting, in_deadband, update,
+                          self.trajectory.cycle(t))
+
+    def _update(self, f: tuple[float, ...], e1: float, theta_ddot: float, inertia: float) -> None:
+        """Forward-Euler step of the update laws (see the module docstring)."""
+        cfg = self.config
+        e1a = math.degrees(e1) if cfg.adaptation_units == 'deg' else e1
+        sign = 1.0 if cfg.update_sign == 'lyapunov' else -1.0
+        t = cfg.period
+        self.beta = [b - sign * t * cfg.g1 * fi * e1a for b, fi in zip(self.beta, f)]
+        self.inertia_ratio += sign * t * cfg.g2 * theta_ddot * e1a / inertia
+        if cfg.projection:
+            self.beta = [min(max(b, -cfg.beta_bound), cfg.beta_bound) for b in self.beta]
+            self.inertia_ratio = min(max(self.inertia_ratio, cfg.inertia_ratio_min), cfg.inertia_ratio_max)
+        elif self.inertia_ratio < 1e-3:
+            # J_bar must stay positive for the law to make sense; the minimal guard without projection.
+            self.inertia_ratio = 1e-3
+
+
+def with_overrides(config: ControllerConfig, **changes: Any) -> ControllerConfig:
+    """A copy of config with fields changed (SI units)."""
+    return replace(config, **changes)
+
+
+
+# ----------------------------------------------------------------------------- settings from parameters
+#: Defaults of the controller node's parameters (ROS names; ``_deg`` keys in degrees).  The node declares
+#: exactly these (wdm_controller.params) and the batch runner reads the same YAML files through
+#: :func:`settings_from_params`, so both run the same configuration.
+PARAM_DEFAULTS: dict[str, Any] = {
+    'trigger': 'timer',
+    'rate_hz': 61.03,
+    'known_terms': 'table2',
+    'trajectory': 'baseline',
+    'kp': 180.0,
+    'kd': 8.0,
+    'ke': 8.0,
+    'g1': 0.08,
+    'g2': 0.0,
+    'deadband_deg': 1.4,
+    'cutoff_hz': DEFAULT_CUTOFF_HZ,
+    'j_nom': 0.0,
+    'pd_form': 'inertia_scaled',
+    'adaptation_units': 'rad',
+    'update_sign': 'lyapunov',
+    'saturation_policy': 'skip',
+    'inertia_regressor': 'measured',
+    'phi_min_deg': -45.0,
+    'phi_max_deg': 45.0,
+    'adapt': True,
+    'beta0': [0.0, 0.0, 0.0, 0.0],
+    'inertia_ratio0': 1.0,
+    'projection': False,
+    'inertia_ratio_min': 0.3,
+    'inertia_ratio_max': 3.0,
+    'beta_bound': 5.0,
+    'estimates_file': '',
+    'safe_phi_deg': 0.0,
+    'stale_periods': 3.0,
+}
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Everything the controller node needs, in SI units (built by :func:`settings_from_params`)."""
+
+    config: ControllerConfig
+    known_terms: str          # name or path of the known-terms file (Table 2)
+    trajectory: str           # preset name
+    trigger: str              # 'timer' | 'sample'
+    rate_hz: float            # Hz
+    estimates_file: str       # '' = none; warm start from it when it exists
+    safe_phi: float           # rad, held while the encoder is stale
+    stale_periods: float      # periods after which a sample counts as stale
+
+    def make_controller(self) -> 'AdaptiveController':
+        """A fresh AdaptiveController (known terms loaded, trajectory preset built, warm start applied)."""
+        from wdm_core.params import load_plant_params
+        known = load_plant_params(self.known_terms)
+        controller = AdaptiveController(self.config, known, Trajectory.preset(self.trajectory))
+        if self.estimates_file:
+            import os
+            if os.path.isfile(self.estimates_file):
+                controller.load_estimates(load_estimates_yaml(self.estimates_file), 'estimates_file')
+        return controller
+
+
+def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
+    """Convert parameter values (ROS names, degrees in ``_deg`` keys) to validated settings.
+
+    Missing keys take :data:`PARAM_DEFAULTS`; unknown keys raise ConfigError.
+    """
+    unknown = sorted(set(values) - set(PARAM_DEFAULTS) - {'use_sim_time'})
+    if unknown:
+        raise ConfigError(unknown[0], f'unknown parameter; known: {sorted(PARAM_DEFAULTS)}')
+    v = {**PARAM_DEFAULTS, **{k: val for k, val in values.items() if k != 'use_sim_time'}}
+    if v['trigger'] not in ('timer', 'sample'):
+        raise ConfigError('trigger', f"must be 'timer' or 'sample', got {v['trigger']!r}")
+    for name in ('rate_hz', 'stale_periods'):
+        if not (isinstance(v[name], (int, float)) and math.isfinite(v[name]) and v[name] > 0):
+            raise ConfigError(name, f'must be a positive number, got {v[name]!r}')
+    if not math.isfinite(v['safe_phi_deg']):
+        raise ConfigError('safe_phi_deg', 'must be finite')
+    try:
+        beta0 = tuple(float(b) for b in v['beta0'])
+    except (TypeError, ValueError):
+        raise ConfigError('beta0', f"must be {N_BETA} numbers (N*m), got {v['beta0']!r}") from None
+    try:
+        config = ControllerConfig(
+            kp=float(v['kp']), kd=float(v['kd']), ke=float(v['ke']), g1=float(v['g1']), g2=float(v['g2']),
+            deadband=math.radians(float(v['deadband_deg'])), period=1.0 / float(v['rate_hz']),
+            cutoff_hz=float(v['cutoff_hz']), j_nom=float(v['j_nom']), pd_form=str(v['pd_form']),
+            adaptation_units=str(v['adaptation_units']), update_sign=str(v['update_sign']),
+            saturation_policy=str(v['saturation_policy']), inertia_regressor=str(v['inertia_regressor']),
+            phi_min=math.radians(float(v['phi_min_deg'])), phi_max=math.radians(float(v['phi_max_deg'])),
+            adapt=bool(v['adapt']), beta0=beta0,  # type: ignore[arg-type]
+            inertia_ratio0=float(v['inertia_ratio0']), projection=bool(v['projection']),
+            inertia_ratio_min=float(v['inertia_ratio_min']), inertia_ratio_max=float(v['inertia_ratio_max']),
+            beta_bound=float(v['beta_bound']))
+    except (TypeError, ValueError) as exc:
+        raise ConfigError('parameters', f'a value has the wrong type: {exc}') from None
+    try:
+        config.validate()
+    except ConfigError as exc:
+        # name the ROS parameter, not the dataclass field
+        ros_name = {'deadband': 'deadband_deg', 'phi_min': 'phi_min_deg', 'phi_max': 'phi_max_deg',
+                    'period': 'rate_hz'}.get(exc.param, exc.param)
+        raise ConfigError(ros_name, exc.message) from None
+    Estimator(config.period, config.cutoff_hz)  # cutoff vs Nyquist
+    Trajectory.preset(str(v['trajectory']))  # an unknown preset raises ConfigError('trajectory', ...)
+    return ControllerSettings(config=config, known_terms=str(v['known_terms']), trajectory=str(v['trajectory']),
+                              trigger=str(v['trigger']), rate_hz=float(v['rate_hz']),
+                              estimates_file=str(v['estimates_file']),
+                              safe_phi=math.radians(float(v['safe_phi_deg'])),
+                              stale_periods=float(v['stale_periods']))
+
+
+def load_params_yaml(path: str, node_name: str = 'adaptive_controller') -> dict[str, Any]:
+    """The ``<node_name>: ros__parameters:`` block of a ROS params file (also ``/**``), as a dict."""
+    import yaml
+    try:
+        with open(path, encoding='utf-8') as fh:
+            raw = yaml.safe_load(fh) or {}
+    except OSError as exc:
+        raise ConfigError('params_file', f'cannot read {path!r}: {exc}') from None
+    out: dict[str, Any] = {}
+    for key in ('/**', node_name, '/' + node_name):
+        block = raw.get(key) if isinstance(raw, dict) else None
+        if isinstance(block, dict) and isinstance(block.get('ros__parameters'), dict):
+            out.update(block['ros__parameters'])
+    return out
+
+
+def save_estimates_yaml(path: str, estimates: dict[str, Any], t: float = math.nan) -> None:
+    """Write estimates (as from AdaptiveController.estimates()) to a YAML file; t (s) is the step time."""
+    import os
+
+    import yaml
+    data = {'beta': [float(b) for b in estimates['beta']], 'inertia_ratio': float(estimates['inertia_ratio']),
+            'inertia': float(estimates['inertia']), 'j_nom': float(estimates['j_nom'])}
+    if math.isfinite(t):
+        data['t'] = float(t)
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    tmp = path + '.tmp'
+    with open(tmp, 'w', encoding='utf-8') as fh:
+        fh.write('# Adaptive controller estimates (beta in N*m, inertia in kg*m^2); load with estimates_file\n')
+        yaml.safe_dump(data, fh, sort_keys=False)
+    os.replace(tmp, path)
+
+
+def load_estimates_yaml(path: str) -> dict[str, Any]:
+    """Read an estimates file written by :func:`save_estimates_yaml`; ConfigError('estimates_file') if bad."""
+    import yaml
+    try:
+        with open(path, encoding='utf-8') as fh:
+            data = yaml.safe_load(fh)
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError('estimates_file', f'cannot read {path!r}: {exc}') from None
+    if not isinstance(data, dict):
+        raise ConfigError('estimates_file', f'{path!r} is not a mapping with beta and inertia_ratio')
+    return data
