@@ -1,0 +1,203 @@
+"""The recorder over DDS: same bytes back, clean close on signals, kill -9 + recover, errors."""
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from wdm_bags import bagfile as bf
+
+rclpy = pytest.importorskip('rclpy')
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa
+from rclpy.serialization import serialize_message  # noqa: E402
+
+RIG_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+
+
+def _start_recorder(exe, env, *args):
+    return subprocess.Popen([str(exe('record')), *map(str, args)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_matched(pub, proc, timeout=20.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pub.get_subscription_count() > 0:
+            time.sleep(0.3)          # let the reliable reader settle
+            return
+        if proc.poll() is not None:
+            raise AssertionError(f'recorder exited: {proc.communicate()}')
+        time.sleep(0.05)
+    raise AssertionError('the recorder never subscribed')
+
+
+def _same_payload(recorded: bytes, sent: bytes) -> bool:
+    """The recorded bytes are the serialized message, plus only the zero padding DDS adds
+    to make the CDR payload a multiple of 4 bytes (Fast DDS sends it; rosbag2 stores it)."""
+    pad = len(recorded) - len(sent)
+    return (recorded[:len(sent)] == sent and 0 <= pad < 4 and recorded[len(sent):] == bytes(pad)
+            and len(recorded) % 4 == 0)
+
+
+def _encoder_msgs(n):
+    from wdm_msgs.msg import EncoderReading
+    msgs = []
+    for i in range(n):
+        m = EncoderReading()
+        m.header.stamp.sec, m.header.stamp.nanosec = 1234, i * 1000
+        m.header.frame_id = f'enc{i}'
+        m.counts, m.angle, m.counts_per_rev = i, i * 0.001, 2048
+        msgs.append(m)
+    return msgs
+
+
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_record_reads_back_the_same_bytes(tmp_path, exe, ros_env, rclpy_context, signum):
+    from wdm_msgs.msg import EncoderReading
+    params = tmp_path / 'controller.yaml'
+    params.write_text('adaptive_controller:\n  ros__parameters:\n    kp: 180.0\n')
+    bag = tmp_path / 'bag'
+    proc = _start_recorder(exe, ros_env, '-o', bag, '/wdm/encoder', '--experiment', 'readback',
+                           '--test-model', 'delta_wing', '--params-file', params,
+                           '--meta', 'operator=test')
+    node = rclpy.create_node('bags_test_pub', context=rclpy_context)
+    try:
+        pub = node.create_publisher(EncoderReading, '/wdm/encoder', RIG_QOS)
+        _wait_matched(pub, proc)
+        msgs = _encoder_msgs(300)
+        t_start = time.time_ns()
+        for m in msgs:
+            pub.publish(m)
+            time.sleep(0.002)
+        time.sleep(0.5)
+        proc.send_signal(signum)
+        out, err = proc.communicate(timeout=20)
+    finally:
+        node.destroy_node()
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert 'record: closed' in err
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['version'] == 9 and meta['message_count'] == 300
+    reader = bf.BagReader(bag)
+    got = list(reader.messages())
+    assert len(got) == len(msgs)
+    assert all(_same_payload(g.data, bytes(serialize_message(m))) for g, m in zip(got, msgs))
+    # log time = receive time (system clock), not the header stamp
+    assert all(t_start <= m.log_time <= time.time_ns() for m in got)
+    info = reader.topics['/wdm/encoder']
+    assert info.msgtype == 'wdm_msgs/msg/EncoderReading'
+    assert info.type_hash == bf.type_hash_from_share('wdm_msgs/msg/EncoderReading') != ''
+    assert info.qos[0]['reliability'] == 'reliable'
+    assert info.qos[0]['durability'] == 'volatile'
+    cd = reader.custom_data
+    assert cd['wdm.experiment'] == 'readback' and cd['wdm.test_model'] == 'delta_wing'
+    assert cd['operator'] == 'test' and len(cd['wdm.git_revision']) >= 40
+    assert ('controller.yaml', params.read_bytes()) in reader.attachments
+
+
+def test_kill_9_then_recover_loses_at_most_about_a_second(tmp_path, exe, ros_env,
+                                                          rclpy_context):
+    from wdm_msgs.msg import EncoderReading
+    bag = tmp_path / 'killed'
+    proc = _start_recorder(exe, ros_env, '-o', bag, '/wdm/encoder')
+    node = rclpy.create_node('bags_test_pub_kill', context=rclpy_context)
+    try:
+        pub = node.create_publisher(EncoderReading, '/wdm/encoder', RIG_QOS)
+        _wait_matched(pub, proc)
+        msgs = _encoder_msgs(100_000)
+        sent_at = []
+        t0 = time.monotonic()
+        i = 0
+        while time.monotonic() - t0 < 3.0:          # 3 s at about 200 Hz
+            pub.publish(msgs[i])
+            sent_at.append(time.time_ns())
+            i += 1
+            time.sleep(0.005)
+        proc.send_signal(signal.SIGKILL)
+        t_kill = time.time_ns()
+        proc.communicate(timeout=10)
+    finally:
+        node.destroy_node()
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == -signal.SIGKILL
+    assert not (bag / 'metadata.yaml').exists()
+    res = subprocess.run([str(exe('recover')), str(bag)], env=ros_env, capture_output=True,
+                         text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert 'recovered' in res.stdout
+    reader = bf.BagReader(bag)
+    got = list(reader.messages())
+    n = len(got)
+    assert n > 0
+    assert all(_same_payload(g.data, bytes(serialize_message(m))) for g, m in zip(got, msgs))
+    # What was lost is only what was sent in the last second or so before the kill.
+    lost_window_s = (t_kill - sent_at[n - 1]) / 1e9 if n < len(sent_at) else 0.0
+    assert lost_window_s <= 1.2, f'lost {len(sent_at) - n} messages ({lost_window_s:.2f} s)'
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['message_count'] == n
+
+
+def test_unwritable_output_is_refused_with_a_clear_message(exe, ros_env):
+    res = subprocess.run([str(exe('record')), '-o', '/sys/wdm_bags_no_such/bag', '/x'],
+                         env=ros_env, capture_output=True, text=True, timeout=30)
+    assert res.returncode == 1
+    assert 'cannot create the bag' in res.stderr and '/sys/wdm_bags_no_such' in res.stderr
+    assert 'Fix:' in res.stderr
+
+
+@pytest.fixture
+def tiny_tmpfs(tmp_path):
+    mnt = tmp_path / 'tiny'
+    mnt.mkdir()
+    if os.geteuid() != 0:
+        pytest.skip('mounting a tmpfs needs root')
+    res = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=192k', 'tmpfs', str(mnt)],
+                         capture_output=True, text=True)
+    if res.returncode != 0:
+        pytest.skip(f'cannot mount a tmpfs here: {res.stderr.strip()}')
+    yield mnt
+    subprocess.run(['umount', '-l', str(mnt)], capture_output=True)
+
+
+def test_full_disk_stops_with_a_clear_error_and_data_stays_readable(
+        tmp_path, tiny_tmpfs, exe, ros_env, rclpy_context):
+    from std_msgs.msg import String
+    bag = tiny_tmpfs / 'bag'
+    proc = _start_recorder(exe, ros_env, '-o', bag, '/big', '--compression', 'none',
+                           '--flush-period', '0.1')
+    node = rclpy.create_node('bags_test_pub_full', context=rclpy_context)
+    sent = []
+    try:
+        pub = node.create_publisher(String, '/big', RIG_QOS)
+        _wait_matched(pub, proc)
+        deadline = time.monotonic() + 15
+        i = 0
+        while proc.poll() is None and time.monotonic() < deadline:
+            msg = String(data=f'{i:08d}' + 'x' * 2000)
+            pub.publish(msg)
+            sent.append(bytes(serialize_message(msg)))
+            i += 1
+            time.sleep(0.004)
+        out, err = proc.communicate(timeout=20)
+    finally:
+        node.destroy_node()
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1, err
+    assert 'the disk is full' in err and 'recover' in err
+    rescued = tmp_path / 'rescued'          # "after freeing space": recover elsewhere
+    res = subprocess.run([str(exe('recover')), str(bag), '--output', str(rescued)],
+                         env=ros_env, capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    got = [m.data for m in bf.BagReader(rescued).messages()]
+    assert len(got) > 10
+    assert all(_same_payload(g, s) for g, s in zip(got, sent))
