@@ -16,7 +16,7 @@ rclpy = pytest.importorskip('rclpy')
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 
-REFERENCE = Path(os.environ.get('WDM_REFERENCE_BAGS', Path(__file__).resolve().parents[4]
+REFERENCE = Path(os.environ.get('WDM_REFERENCE_BAGS', Path(__file__).resolve().parents[5]
                                 / 'shared' / 'reference-bags'))
 
 

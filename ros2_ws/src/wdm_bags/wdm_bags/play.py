@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
 from . import bagfile as bf
+from .cliargs import split_ros_args
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -114,10 +115,10 @@ def select_topics(reader: bf.BagReader, args, remaps: Dict[str, str]
 def main(argv: Optional[List[str]] = None) -> int:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
-    from rclpy.utilities import remove_ros_args
 
     argv = sys.argv if argv is None else argv
-    args = build_parser().parse_args(remove_ros_args(argv)[1:])
+    ours, ros_argv = split_ros_args(argv)
+    args = build_parser().parse_args(ours)
     try:
         remaps = parse_remaps(args.remap)
         reader = bf.BagReader(Path(args.bag))
@@ -142,7 +143,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     stop = {'flag': False}
     signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True))
     signal.signal(signal.SIGTERM, lambda *_: stop.update(flag=True))
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=ros_argv, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('wdm_bag_player', enable_rosout=False,
                              start_parameter_services=False)
     pubs = {name: node.create_publisher(cls, out, publisher_qos(reader.topics[name].qos))

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 from . import bagfile as bf
+from .cliargs import split_ros_args
 from .runinfo import parse_meta, repo_root, run_config
 
 RIG_TOPICS = ['/wdm/encoder', '/wdm/wing_cmd', '/wdm/wing_angle', '/wdm/estimates',
@@ -200,10 +201,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
-    from rclpy.utilities import remove_ros_args
 
     argv = sys.argv if argv is None else argv
-    args = build_parser().parse_args(remove_ros_args(argv)[1:])
+    ours, ros_argv = split_ros_args(argv)
+    args = build_parser().parse_args(ours)
     try:
         custom, attachments = run_config(parse_meta(args.meta), args.params_file, args.attach,
                                          args.experiment, args.test_model)
@@ -228,7 +229,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
 
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=ros_argv, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('wdm_bag_recorder', enable_rosout=False,
                              start_parameter_services=False)
     rec = Recorder(node, writer, make_selector(args))
