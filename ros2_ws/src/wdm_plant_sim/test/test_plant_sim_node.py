@@ -1,0 +1,252 @@
+"""Integration tests: the installed plant_sim executable as a process, driven over DDS by rclpy.
+
+Domain id: $WDM_TEST_DOMAIN_ID if set, else a random one in 100..200 (TEAM_NOTES).
+"""
+
+import math
+import os
+import random
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
+
+from wdm_core import model
+from wdm_core.encoder import angle_to_counts, count_size
+from wdm_core.sim_config import build_plant, plant_sim_config
+from wdm_ros.time import from_stamp, stamp_to_ns, to_stamp
+from wdm_ros.topics import CLOCK, ENCODER, WING_ANGLE, WING_CMD, rig_qos
+
+ROOT = Path(__file__).resolve().parents[4]
+EXE = ROOT / 'ros2_ws/install/wdm_plant_sim/lib/wdm_plant_sim/plant_sim'
+CONFIG = ROOT / 'ros2_ws/src/wdm_plant_sim/config/plant_sim.yaml'
+DEG = math.pi / 180.0
+DOMAIN_ID = int(os.environ.get('WDM_TEST_DOMAIN_ID') or random.randint(100, 200))
+
+pytestmark = pytest.mark.skipif(not EXE.exists(), reason=f'{EXE} not built (colcon build)')
+
+
+def start_plant(tmp_path: Path, name: str, **params) -> tuple[subprocess.Popen, Path]:
+    args = [str(EXE), '--ros-args', '--params-file', str(CONFIG)]
+    for key, value in params.items():
+        if isinstance(value, bool):
+            text = str(value).lower()
+        elif isinstance(value, float) and not math.isfinite(value):
+            text = '.nan' if math.isnan(value) else ('.inf' if value > 0 else '-.inf')
+        else:
+            text = repr(value) if isinstance(value, float) else str(value)
+        args += ['-p', f'{key}:={text}']
+    log = tmp_path / f'{name}.log'
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID), PYTHONUNBUFFERED='1')
+    proc = subprocess.Popen(args, stdout=log.open('w'), stderr=subprocess.STDOUT, env=env)
+    return proc, log
+
+
+def stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def config_values(**params) -> dict:
+    """The node's parameters as the config file plus overrides give them (for the core twin)."""
+    import yaml
+    values = yaml.safe_load(CONFIG.read_text())['plant_sim']['ros__parameters']
+    values.update(params)
+    return values
+
+
+@pytest.fixture
+def ros_context():
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN_ID)
+    yield ctx
+    rclpy.shutdown(context=ctx)
+
+
+class Probe(Node):
+    """Test-side node: records encoder/wing/clock messages and publishes wing commands."""
+
+    def __init__(self, context):
+        super().__init__('plant_sim_probe', context=context)
+        self.encoder, self.wing, self.clock = [], [], []
+        self.cmd_pub = self.create_publisher(WingCommand, WING_CMD, rig_qos())
+        self.create_subscription(EncoderReading, ENCODER, self.on_encoder, rig_qos())
+        self.create_subscription(WingAngle, WING_ANGLE, lambda msg: self.wing.append(msg), rig_qos())
+        self.create_subscription(Clock, CLOCK, lambda msg: self.clock.append(msg),
+                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        self.on_sample = None
+
+    def on_encoder(self, msg: EncoderReading) -> None:
+        self.encoder.append((time.monotonic(), msg))
+        if self.on_sample is not None:
+            self.on_sample(msg)
+
+    def command(self, phi: float, stamp=None) -> None:
+        msg = WingCommand(phi=phi)
+        msg.header.stamp = stamp if stamp is not None else self.get_clock().now().to_msg()
+        self.cmd_pub.publish(msg)
+
+
+def spin_for(executor, seconds: float, until=None) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.01)
+        if until is not None and until():
+            return
+
+
+def settled_check(samples, phi: float, p, tm):
+    """Every sample's count is the quantized equilibrium of the core (allow a neighbour at a tie)."""
+    theta_eq = model.equilibrium_theta(phi, p, tm)
+    expected = angle_to_counts(theta_eq + p.angle_offset, 2048)
+    frac = (theta_eq + p.angle_offset) / count_size(2048) + 0.5
+    allowed = {expected}
+    if abs(frac - round(frac)) < 0.05:
+        allowed |= {expected - 1, expected + 1}
+    counts = {msg.counts for _, msg in samples}
+    assert counts <= allowed, (counts, expected, math.degrees(theta_eq))
+    for _, msg in samples:
+        assert msg.counts_per_rev == 2048
+        assert msg.angle == pytest.approx((msg.counts) * count_size(2048), abs=1e-15)
+    return theta_eq
+
+
+def pick_phi(phi_deg: float, p, tm) -> float:
+    """A wing angle near phi_deg whose equilibrium lies within 0.15 count of a count centre.
+
+    The settled rig still rings by a few hundredths of a degree; away from a count
+    boundary that cannot flip the quantized reading, so the check can be exact.
+    """
+    for i in range(200):
+        phi = (phi_deg + 0.02 * i) * DEG
+        x = (model.equilibrium_theta(phi, p, tm) + p.angle_offset) / count_size(2048)
+        if abs(x - round(x)) < 0.15:
+            return phi
+    raise AssertionError('no wing angle found')
+
+
+def test_real_time_settles_at_core_equilibrium_at_500_hz(tmp_path, ros_context):
+    params = dict(publish_rate_hz=500.0, damping_scale=1.5, theta0_deg=8.0)
+    proc, log = start_plant(tmp_path, 'realtime', **params)
+    probe = Probe(ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(probe)
+    cfg = plant_sim_config(config_values(**params))
+    p, tm = cfg.plant_model.p, cfg.plant_model.test_model
+    try:
+        spin_for(executor, 15.0, until=lambda: len(probe.encoder) > 10)
+        assert probe.encoder, f'no encoder samples; log:\n{log.read_text()}'
+        for phi_deg in (0.0, -4.0):
+            phi = pick_phi(phi_deg, p, tm)
+            t_end = time.monotonic() + 5.0
+            while time.monotonic() < t_end:
+                probe.command(phi)
+                spin_for(executor, 0.05)
+            start = len(probe.encoder)
+            t_end = time.monotonic() + 0.6
+            while time.monotonic() < t_end:
+                probe.command(phi)
+                spin_for(executor, 0.05)
+            window = probe.encoder[start:]
+            assert len(window) > 100
+            theta_eq = settled_check(window, phi, p, tm)
+            assert probe.wing[-1].phi == pytest.approx(phi, abs=1e-9)
+            assert 5.0 < math.degrees(theta_eq) < 25.0
+            last_phi = phi
+        # the publish rate: 500 Hz in real time
+        times = [t for t, _ in probe.encoder[-300:]]
+        stamps = [from_stamp(msg.header.stamp) for _, msg in probe.encoder[-300:]]
+        rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
+        assert rate == pytest.approx(500.0, rel=0.15)
+        assert (times[-1] - times[0]) == pytest.approx(stamps[-1] - stamps[0], rel=0.2)  # real time
+        assert all(b > a for a, b in zip(stamps, stamps[1:]))
+        # a NaN command is rejected with a warning and the last valid command held
+        start = len(probe.encoder)
+        for _ in range(10):
+            probe.command(float('nan'))
+            spin_for(executor, 0.05)
+        settled_check(probe.encoder[start:], last_phi, p, tm)
+        assert probe.wing[-1].phi == pytest.approx(last_phi, abs=1e-9)
+    finally:
+        stop(proc)
+        executor.shutdown()
+        probe.destroy_node()
+    assert 'rejected non-finite wing command' in log.read_text()
+
+
+def test_lockstep_clock_and_determinism(tmp_path, ros_context):
+    params = dict(lockstep=True, max_sim_time_s=1.0, test_model='delta_wing', u_inf=18.4,
+                  damping_scale=1.5)
+    cfg = plant_sim_config(config_values(**params))
+    period = cfg.step_period
+
+    def schedule(k: int) -> float:
+        return 4.0 * DEG + 6.0 * DEG * math.sin(0.15 * k)
+
+    def one_run(name: str):
+        proc, log = start_plant(tmp_path, name, **params)
+        probe = Probe(ros_context)
+        executor = SingleThreadedExecutor(context=ros_context)
+        executor.add_node(probe)
+        answered = {}
+
+        def respond(msg):
+            ns = stamp_to_ns(msg.header.stamp)
+            k = round(ns * 1e-9 / period)
+            answered.setdefault(ns, msg)
+            probe.command(schedule(k), stamp=msg.header.stamp)
+        probe.on_sample = respond
+        try:
+            spin_for(executor, 25.0, until=lambda: proc.poll() is not None)
+            spin_for(executor, 0.2)
+            assert proc.wait(timeout=5) == 0, log.read_text()
+        finally:
+            stop(proc)
+            executor.shutdown()
+            probe.destroy_node()
+        clock_ns = sorted({stamp_to_ns(c.clock) for c in probe.clock})
+        return clock_ns, [answered[ns] for ns in sorted(answered)]
+
+    clock_ns, samples = one_run('lockstep1')
+    n = math.floor(1.0 / period) + 1          # t_k = k T <= max_sim_time_s
+    assert len(samples) == n
+    assert clock_ns == [stamp_to_ns(to_stamp(k * period)) for k in range(n)]  # one period per command
+    # the same steps through the core Plant (the batch runner's stepper): identical samples
+    plant = build_plant(cfg)
+    for k, msg in enumerate(samples):
+        s = plant.sample()
+        assert stamp_to_ns(msg.header.stamp) == stamp_to_ns(to_stamp(k * period))
+        assert (msg.counts, msg.angle) == (s.counts, s.theta_measured)
+        plant.advance(schedule(k), (k + 1) * period)
+    assert len({msg.counts for msg in samples}) > 10     # it moved
+    # and a second run is identical
+    clock_ns2, samples2 = one_run('lockstep2')
+    assert clock_ns2 == clock_ns
+    assert [(m.counts, m.angle) for m in samples2] == [(m.counts, m.angle) for m in samples]
+
+
+@pytest.mark.parametrize('param, value', [
+    ('counts_per_rev', 0), ('test_model', 'x29'), ('inertia', -0.1), ('damping_scale', float('nan')),
+    ('servo_min_deg', 60.0),
+])
+def test_invalid_parameters_refuse_to_start(tmp_path, param, value):
+    proc, log = start_plant(tmp_path, f'bad_{param}', **{param: value})
+    try:
+        rc = proc.wait(timeout=20)
+    finally:
+        stop(proc)
+    text = log.read_text()
+    assert rc == 2, text
+    assert param in text and 'refusing to start' in text
