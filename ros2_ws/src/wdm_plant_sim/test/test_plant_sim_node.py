@@ -193,19 +193,25 @@ def test_lockstep_clock_and_determinism(tmp_path, ros_context):
     period = cfg.step_period
 
     def schedule(k: int) -> float:
+        if k == 10:
+            return float('nan')   # rejected: the plant holds the command of step 9
         return 4.0 * DEG + 6.0 * DEG * math.sin(0.15 * k)
 
-    def one_run(name: str):
+    def one_run(name: str, hold_first: int = 1):
         proc, log = start_plant(tmp_path, name, **params)
         probe = Probe(ros_context)
         executor = SingleThreadedExecutor(context=ros_context)
         executor.add_node(probe)
         answered = {}
+        copies = {}
 
         def respond(msg):
             ns = stamp_to_ns(msg.header.stamp)
             k = round(ns * 1e-9 / period)
             answered.setdefault(ns, msg)
+            copies[ns] = copies.get(ns, 0) + 1
+            if k == 0 and copies[ns] < hold_first:
+                return    # let the plant re-publish sample 0 (every 0.5 s until a command)
             probe.command(schedule(k), stamp=msg.header.stamp)
         probe.on_sample = respond
         try:
@@ -217,24 +223,38 @@ def test_lockstep_clock_and_determinism(tmp_path, ros_context):
             executor.shutdown()
             probe.destroy_node()
         clock_ns = sorted({stamp_to_ns(c.clock) for c in probe.clock})
-        return clock_ns, [answered[ns] for ns in sorted(answered)]
+        assert 'rejected non-finite wing command' in log.read_text()
+        return clock_ns, [answered[ns] for ns in sorted(answered)], copies
 
-    clock_ns, samples = one_run('lockstep1')
+    clock_ns, samples, copies = one_run('lockstep1', hold_first=2)
+    assert copies[0] >= 2 and all(c == 1 for ns, c in copies.items() if ns != 0)
     n = math.floor(1.0 / period) + 1          # t_k = k T <= max_sim_time_s
     assert len(samples) == n
     assert clock_ns == [stamp_to_ns(to_stamp(k * period)) for k in range(n)]  # one period per command
     # the same steps through the core Plant (the batch runner's stepper): identical samples
     plant = build_plant(cfg)
+    held = plant.last_command
     for k, msg in enumerate(samples):
         s = plant.sample()
         assert stamp_to_ns(msg.header.stamp) == stamp_to_ns(to_stamp(k * period))
         assert (msg.counts, msg.angle) == (s.counts, s.theta_measured)
-        plant.advance(schedule(k), (k + 1) * period)
+        held = schedule(k) if math.isfinite(schedule(k)) else held
+        plant.advance(held, (k + 1) * period)
     assert len({msg.counts for msg in samples}) > 10     # it moved
     # and a second run is identical
-    clock_ns2, samples2 = one_run('lockstep2')
+    clock_ns2, samples2, _ = one_run('lockstep2')
     assert clock_ns2 == clock_ns
     assert [(m.counts, m.angle) for m in samples2] == [(m.counts, m.angle) for m in samples]
+
+
+def test_real_time_ends_at_max_sim_time(tmp_path):
+    proc, log = start_plant(tmp_path, 'rt_end', max_sim_time_s=0.5)
+    try:
+        rc = proc.wait(timeout=20)
+    finally:
+        stop(proc)
+    assert rc == 0, log.read_text()
+    assert 'max_sim_time_s reached' in log.read_text()
 
 
 @pytest.mark.parametrize('param, value', [
