@@ -148,6 +148,13 @@ def test_frozen_encoder_while_output_moves():
         sup2.command(t, 20 * DEG * math.sin(2 * math.pi * t))
         sup2.update(t)
     assert sup2.fault is None
+    # a step just now, before the rig could respond, is not a frozen encoder
+    sup3 = make(frozen_phi_range_deg=5.0, frozen_window_s=1.0, phi_slew_limit_deg_s=400.0, command_timeout_s=5.0)
+    feed(sup3, 0.0, 1.5)
+    feed(sup3, 1.505, 1.9, cmd=-20 * DEG)
+    assert sup3.fault is None
+    feed(sup3, 1.905, 2.2, cmd=-20 * DEG)          # 0.7 s after the step and still no count: frozen
+    assert sup3.fault is not None and sup3.fault.startswith('frozen encoder')
 
 
 def test_require_zero_refuses_commands():

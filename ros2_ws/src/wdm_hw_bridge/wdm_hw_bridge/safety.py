@@ -191,7 +191,8 @@ class Supervisor:
             hist.popleft()
         if now - hist[0][0] < 0.9 * self.cfg.frozen_window_s:
             return
-        phis = [h[1] for h in hist]
-        if max(phis) - min(phis) >= self.cfg.frozen_phi_range and all(h[2] == hist[0][2] for h in hist):
+        # the output moved in the first half of the window and the count has not changed since
+        phis = [h[1] for h in hist if h[0] <= now - 0.5 * self.cfg.frozen_window_s]
+        if phis and max(phis) - min(phis) >= self.cfg.frozen_phi_range and all(h[2] == hist[0][2] for h in hist):
             self.set_fault('frozen encoder', f'output moved {math.degrees(max(phis) - min(phis)):.1f} deg '
-                           f'in {now - hist[0][0]:.2f} s with no count change')
+                           f'with no count change in {now - hist[0][0]:.2f} s')

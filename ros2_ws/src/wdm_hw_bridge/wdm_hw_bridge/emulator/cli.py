@@ -29,7 +29,7 @@ from .faults import Faults, parse_request, parse_schedule
 from .rig import Rig, RigOptions
 
 CTL_PERIOD_S = 0.05
-INCLINOMETER_PERIOD_S = 0.1
+INCLINOMETER_PERIOD_S = 0.05
 
 
 def _bridge_params(path: Optional[str]) -> dict:
@@ -103,7 +103,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     dev, where = make_device(args, root)
     inclinometer = os.path.join(root, 'inclinometer_deg')
     ctl = os.path.join(root, 'emulator_ctl')
-    info = dict(where, mode=args.mode, root=root, inclinometer=inclinometer, ctl=ctl, pid=os.getpid())
+    state_file = os.path.join(root, 'state.json')
+    info = dict(where, mode=args.mode, root=root, inclinometer=inclinometer, ctl=ctl, state=state_file,
+                pid=os.getpid())
     _write_atomic(inclinometer, f'{math.degrees(dev.rig.theta):.4f}\n')
     _write_atomic(os.path.join(root, 'emulator.json'), json.dumps(info, indent=1) + '\n')
     for key, value in info.items():
@@ -114,6 +116,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     period = 1.0 / args.rate_hz
     t0 = time.monotonic()
     next_tick = next_ctl = next_inc = 0.0
+    pulse_log: list = []        # the last 20 changes of the servo pulse: (t s, us or None)
     try:
         while not stop:
             now = time.monotonic() - t0
@@ -132,9 +135,17 @@ def main(argv: Optional[List[str]] = None) -> int:
                         except ValueError as exc:
                             print(f'emulator: {exc}', file=sys.stderr, flush=True)
             dev.step(now)
+            pulse = dev.state()['pulse_us']
+            if not pulse_log or pulse_log[-1][1] != pulse:
+                pulse_log.append((round(now, 4), pulse))
+                del pulse_log[:-20]
             if now >= next_inc:
                 next_inc = now + INCLINOMETER_PERIOD_S
                 _write_atomic(inclinometer, f'{math.degrees(dev.rig.theta):.4f}\n')
+                state = dict(dev.state(), t=round(now, 4), theta_deg=math.degrees(dev.rig.theta),
+                             phi_deg=math.degrees(dev.rig.phi), faults=dev.faults.log[-5:],
+                             pulse_log=pulse_log)
+                _write_atomic(state_file, json.dumps(state) + '\n')
             next_tick += period
             delay = next_tick - (time.monotonic() - t0)
             if delay > 0:
@@ -142,6 +153,10 @@ def main(argv: Optional[List[str]] = None) -> int:
             elif delay < -0.1:
                 next_tick = time.monotonic() - t0
     finally:
+        now = time.monotonic() - t0
+        state = dict(dev.state(), t=round(now, 4), theta_deg=math.degrees(dev.rig.theta),
+                     phi_deg=math.degrees(dev.rig.phi), faults=dev.faults.log[-5:], pulse_log=pulse_log)
+        _write_atomic(state_file, json.dumps(state) + '\n')
         dev.close()
     return 0
 

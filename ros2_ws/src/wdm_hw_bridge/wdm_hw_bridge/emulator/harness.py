@@ -60,3 +60,79 @@ def run_for(backend, seconds, step=0.005, pulse=None):
 
 def faults():
     return Faults(seed=3)
+
+
+# ---------------------------------------------------------------- processes (integration tests, demos)
+
+def executable(name, package='wdm_hw_bridge'):
+    """Path of an installed console script: <prefix>/lib/<package>/<name>."""
+    import os
+    from ament_index_python.packages import get_package_prefix
+    path = os.path.join(get_package_prefix(package), 'lib', package, name)
+    if not os.path.exists(path):
+        raise FileNotFoundError(f'{path} missing: build {package} with colcon first')
+    return path
+
+
+def pick_domain_id():
+    """WDM_TEST_DOMAIN_ID if set, else a random id in 100..200 (team convention)."""
+    import os
+    import random
+    value = os.environ.get('WDM_TEST_DOMAIN_ID')
+    return int(value) if value else random.randint(100, 200)
+
+
+def child_env(domain_id):
+    import os
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED='1')
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    return env
+
+
+def start_emulator(mode, root, env, extra=(), timeout=20.0):
+    """Start the ``emulator`` executable; return (Popen, info dict from <root>/emulator.json)."""
+    import json
+    import os
+    import subprocess
+    info_path = os.path.join(root, 'emulator.json')
+    log = open(os.path.join(root, 'emulator.log'), 'w')
+    proc = subprocess.Popen([executable('emulator'), '--mode', mode, '--root', root, *extra],
+                            stdout=log, stderr=subprocess.STDOUT, env=env)
+    t_end = time.monotonic() + timeout
+    while not os.path.exists(info_path):
+        if proc.poll() is not None or time.monotonic() > t_end:
+            proc.kill()
+            raise RuntimeError(f'emulator did not start: {open(log.name).read()}')
+        time.sleep(0.05)
+    with open(info_path) as fh:
+        return proc, json.load(fh)
+
+
+def read_state(info):
+    """The emulator's state.json (pulse_us, theta_deg, phi_deg, ...), or {} if not written yet."""
+    import json
+    try:
+        with open(info['state']) as fh:
+            return json.load(fh)
+    except (OSError, ValueError):
+        return {}
+
+
+def request_fault(info, line):
+    """Ask the running emulator for a fault (see faults.py), e.g. 'freeze 1.0'."""
+    with open(info['ctl'], 'a') as fh:
+        fh.write(line + '\n')
+
+
+def stop(proc, timeout=10.0):
+    """SIGINT, wait, then kill; return the exit code."""
+    import signal
+    import subprocess
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode

@@ -96,6 +96,12 @@ class SerialBoard:
     def close(self) -> None:
         self._close_pty()
 
+    def state(self) -> dict:
+        """What the board drives now: pulse (us, None = no pulses), failsafe, the rig's angles (deg)."""
+        pulse = self.safe_pulse_us if self.failsafe_active else (self.pulse_us if self.enabled else None)
+        return {'pulse_us': pulse or None, 'failsafe': self.failsafe_active, 'connected': self.master is not None,
+                'boot_id': self.boot_id, 'frames_sent': self.frames_sent}
+
     # ------------------------------------------------------------- i/o
     def _send(self, msg, now: float) -> None:
         frame = p.encode(msg, self.seq.next())

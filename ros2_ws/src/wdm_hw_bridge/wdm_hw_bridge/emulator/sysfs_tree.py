@@ -78,6 +78,10 @@ class SysfsTree:
     def close(self) -> None:
         pass
 
+    def state(self) -> dict:
+        """What the PWM drives now: pulse (us, None = disabled)."""
+        return {'pulse_us': self.pulse_us}
+
     def remove(self) -> None:
         shutil.rmtree(os.path.join(self.root, 'bus'), ignore_errors=True)
         shutil.rmtree(os.path.join(self.root, 'class'), ignore_errors=True)

@@ -1,0 +1,275 @@
+"""hw_bridge node (installed executable) against the emulator executable, over DDS.
+
+Lifecycle transitions, the services, the watchdog, e-stop, encoder faults seen from
+ROS, /diagnostics, invalid configuration, and SIGINT while active.  The servo is
+observed at the device (the emulator's state file: the pulse it receives).
+"""
+
+import math
+import os
+import subprocess
+import time
+
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+from rclpy.executors import SingleThreadedExecutor
+from std_srvs.srv import Trigger
+from wdm_msgs.msg import EncoderReading, WingCommand
+from wdm_msgs.srv import SetZero
+from wdm_ros import topics
+
+from wdm_hw_bridge.emulator.harness import (child_env, executable, pick_domain_id, read_state, request_fault,
+                                            start_emulator, stop)
+
+DEG = math.pi / 180.0
+NEUTRAL = 1500.0
+US_PER_RAD = 636.62
+DOMAIN = pick_domain_id()
+
+
+@pytest.fixture(scope='module')
+def ros():
+    rclpy.init(domain_id=DOMAIN)
+    yield
+    rclpy.shutdown()
+
+
+class Probe:
+    """The test's side of DDS: subscribes, publishes commands, calls services."""
+
+    def __init__(self):
+        self.node = rclpy.create_node('hw_probe')
+        self.enc, self.diag = [], []
+        self.node.create_subscription(EncoderReading, topics.ENCODER, lambda m: self.enc.append(m), topics.rig_qos())
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: self.diag.append(m), 10)
+        self.cmd_pub = self.node.create_publisher(WingCommand, topics.WING_CMD, topics.rig_qos())
+        self.clients = {name: self.node.create_client(t, f'/hw_bridge/{name}') for name, t in (
+            ('get_state', GetState), ('change_state', ChangeState), ('e_stop', Trigger),
+            ('reset_estop', Trigger), ('set_zero', SetZero))}
+        self.ex = SingleThreadedExecutor()
+        self.ex.add_node(self.node)
+
+    def spin(self, seconds, phi=None, rate=61.0):
+        t_end = time.monotonic() + seconds
+        next_cmd = 0.0
+        while time.monotonic() < t_end:
+            if phi is not None and time.monotonic() >= next_cmd:
+                msg = WingCommand(phi=phi(time.monotonic()) if callable(phi) else phi)
+                msg.header.stamp = self.node.get_clock().now().to_msg()
+                self.cmd_pub.publish(msg)
+                next_cmd = time.monotonic() + 1.0 / rate
+            self.ex.spin_once(timeout_sec=0.002)
+
+    def until(self, pred, timeout, phi=None):
+        t_end = time.monotonic() + timeout
+        while time.monotonic() < t_end:
+            self.spin(0.05, phi)
+            if pred():
+                return True
+        return False
+
+    def call(self, name, req, timeout=10.0):
+        client = self.clients[name]
+        assert client.wait_for_service(timeout_sec=timeout), name
+        fut = client.call_async(req)
+        self.ex.spin_until_future_complete(fut, timeout_sec=timeout)
+        assert fut.done(), name
+        return fut.result()
+
+    def state(self):
+        return self.call('get_state', GetState.Request()).current_state.label
+
+    def transition(self, tid):
+        req = ChangeState.Request()
+        req.transition.id = tid
+        return self.call('change_state', req).success
+
+    def diag_value(self, status_name, key):
+        for arr in reversed(self.diag):
+            for s in arr.status:
+                if s.name == status_name:
+                    for kv in s.values:
+                        if kv.key == key:
+                            return kv.value
+        return None
+
+    def close(self):
+        self.ex.remove_node(self.node)
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def rig(tmp_path, ros):
+    procs = []
+    probe = Probe()
+    env = child_env(DOMAIN)
+
+    def start(mode='serial', emu_args=(), params=()):
+        emu, info = start_emulator(mode, str(tmp_path), env, emu_args)
+        procs.append(emu)
+        dev = ['-p', f'serial_port:={info["serial_port"]}'] if mode == 'serial' else \
+            ['-p', 'backend:=sysfs', '-p', f'sysfs_root:={info["sysfs_root"]}']
+        log = open(tmp_path / 'bridge.log', 'w')
+        bridge = subprocess.Popen([executable('hw_bridge'), '--ros-args', *dev, *params],
+                                  stdout=log, stderr=subprocess.STDOUT, env=env)
+        procs.append(bridge)
+        return info, bridge
+
+    yield start, probe
+    probe.close()
+    for proc in reversed(procs):
+        stop(proc)
+
+
+def pulse_of(phi):
+    return NEUTRAL + US_PER_RAD * phi
+
+
+def test_lifecycle_watchdog_estop_and_release(rig):
+    start, probe = rig
+    info, bridge = start('serial')
+    assert probe.state() == 'unconfigured'
+    probe.spin(0.3)
+    assert probe.enc == []                                              # nothing before configure
+    assert probe.transition(Transition.TRANSITION_CONFIGURE)
+    assert probe.until(lambda: len(probe.enc) > 20, 5.0)
+    assert probe.state() == 'inactive'
+    # commands are ignored while inactive: the board gets no pulses
+    probe.spin(0.3, phi=-10 * DEG)
+    assert read_state(info)['pulse_us'] is None
+    # zero against the (virtual) inclinometer
+    incl = float(open(info['inclinometer']).read())
+    res = probe.call('set_zero', SetZero.Request(reference_angle=incl * DEG))
+    assert res.success, res.message
+    probe.enc.clear()
+    probe.spin(0.2)
+    assert probe.enc[-1].angle == pytest.approx(incl * DEG, abs=0.3 * DEG)
+    assert probe.enc[-1].counts_per_rev == 2048
+    # activate: the servo follows the commands
+    assert probe.transition(Transition.TRANSITION_ACTIVATE)
+    assert probe.state() == 'active'
+    assert probe.until(lambda: read_state(info).get('pulse_us') == round(pulse_of(-10 * DEG)), 3.0,
+                       phi=-10 * DEG)
+    # the angle follows the physical rig (nose up for negative phi)
+    probe.spin(1.0, phi=-10 * DEG)
+    assert probe.enc[-1].angle == pytest.approx(read_state(info)['theta_deg'] * DEG, abs=0.5 * DEG)
+    # watchdog: commands stop -> back to neutral within a few periods
+    t0 = time.monotonic()
+    assert probe.until(lambda: read_state(info).get('pulse_us') == NEUTRAL, 2.0)
+    assert time.monotonic() - t0 < 0.5
+    assert probe.until(lambda: probe.diag_value('hw_bridge: servo', 'watchdog_tripped') == 'True', 3.0)
+    # e-stop latches: commands refused until reset
+    assert probe.call('e_stop', Trigger.Request()).success
+    probe.spin(0.5, phi=15 * DEG)
+    assert read_state(info)['pulse_us'] == NEUTRAL
+    assert probe.until(lambda: probe.diag_value('hw_bridge: servo', 'estop_latched') == 'True', 3.0)
+    res = probe.call('reset_estop', Trigger.Request())
+    assert res.success, res.message
+    assert probe.until(lambda: read_state(info).get('pulse_us') == round(pulse_of(15 * DEG)), 3.0,
+                       phi=15 * DEG)
+    # diagnostics carry rates and counts
+    probe.spin(1.2, phi=15 * DEG)
+    assert 150.0 < float(probe.diag_value('hw_bridge: encoder', 'rate_hz')) < 300.0
+    assert 40.0 < float(probe.diag_value('hw_bridge: servo', 'command_rate_hz')) < 70.0
+    assert probe.diag_value('hw_bridge: encoder', 'frame_errors') == '0'
+    # deactivate: to safe, then the pulses stop; the encoder keeps publishing
+    assert probe.transition(Transition.TRANSITION_DEACTIVATE)
+    assert read_state(info)['pulse_us'] in (NEUTRAL, None)
+    assert probe.until(lambda: read_state(info).get('pulse_us') is None, 2.0)
+    probe.enc.clear()
+    probe.spin(0.3)
+    assert len(probe.enc) > 20
+    # cleanup closes the port; shutdown finalizes; SIGINT ends the process cleanly
+    assert probe.transition(Transition.TRANSITION_CLEANUP)
+    probe.enc.clear()
+    probe.spin(0.3)
+    assert probe.enc == [] and probe.state() == 'unconfigured'
+    assert probe.transition(Transition.TRANSITION_UNCONFIGURED_SHUTDOWN)
+    assert probe.state() == 'finalized'
+    assert stop(bridge) == 0
+
+
+def test_require_zero_and_encoder_fault_from_ros(rig):
+    start, probe = rig
+    info, bridge = start('serial', params=['-p', 'autostart:=true', '-p', 'reconnect_period_s:=0.2'])
+    assert probe.until(lambda: len(probe.enc) > 10, 8.0)
+    assert probe.until(lambda: probe.state() == 'active', 3.0)
+    # not zeroed: closed-loop commands refused, servo held at neutral
+    probe.spin(0.5, phi=-10 * DEG)
+    assert read_state(info)['pulse_us'] == NEUTRAL
+    assert probe.until(lambda: probe.diag_value('hw_bridge: servo', 'refused_not_zeroed') is not None, 3.0)
+    res = probe.call('set_zero', SetZero.Request(reference_angle=float(open(info['inclinometer']).read()) * DEG))
+    assert res.success, res.message
+    assert probe.until(lambda: read_state(info).get('pulse_us') == round(pulse_of(-10 * DEG)), 3.0, phi=-10 * DEG)
+    # the board is unplugged: encoder topic stops, servo safe (board failsafe + host), fault reported
+    request_fault(info, 'disconnect 0.6')
+    assert probe.until(lambda: probe.diag_value('hw_bridge: encoder', 'fault') not in (None, ''), 4.0,
+                       phi=-10 * DEG)
+    probe.enc.clear()
+    probe.spin(1.5, phi=-10 * DEG)                          # reconnected by now, still latched
+    assert probe.enc == []
+    assert read_state(info)['pulse_us'] == NEUTRAL
+    assert 'device lost' in probe.diag_value('hw_bridge: encoder', 'fault')
+    # reset clears the latch; the board restarted, so the zero is gone and commands stay refused
+    res = probe.call('reset_estop', Trigger.Request())
+    assert res.success and 'not zeroed' in res.message, res.message
+    assert probe.until(lambda: len(probe.enc) > 10, 3.0)
+    probe.spin(0.5, phi=-10 * DEG)
+    assert read_state(info)['pulse_us'] == NEUTRAL
+
+
+def test_sysfs_frozen_encoder_and_sigint_release(rig):
+    start, probe = rig
+    info, bridge = start('sysfs', params=['-p', 'autostart:=true', '-p', 'require_zero:=false',
+                                          '-p', 'frozen_phi_range_deg:=8.0', '-p', 'safe_hold_s:=0.5'])
+    assert probe.until(lambda: probe.state() == 'active' and len(probe.enc) > 10, 8.0)
+    duty = os.path.join(info['sysfs_root'], 'class/pwm/pwmchip0/pwm0/duty_cycle')
+    enable = os.path.join(info['sysfs_root'], 'class/pwm/pwmchip0/pwm0/enable')
+    wave = lambda t: 12 * DEG * math.sin(2 * math.pi * 1.0 * t)   # noqa: E731
+    probe.spin(0.8, phi=wave)
+    assert open(enable).read() == '1' and int(open(duty).read()) != 1500000
+    request_fault(info, 'freeze 0')
+    assert probe.until(lambda: 'frozen' in (probe.diag_value('hw_bridge: encoder', 'fault') or ''), 5.0, phi=wave)
+    probe.enc.clear()
+    probe.spin(0.4, phi=wave)
+    assert probe.enc == [] and int(open(duty).read()) == 1500000
+    request_fault(info, 'clear')
+    probe.spin(0.2)
+    assert probe.call('reset_estop', Trigger.Request()).success
+    assert probe.until(lambda: int(open(duty).read()) != 1500000, 3.0, phi=wave)
+    # SIGINT while active: safe pulse, held, then disabled, exit 0
+    assert stop(bridge) == 0
+    time.sleep(0.2)
+    log = read_state(info)['pulse_log']
+    assert log[-1][1] is None and log[-2][1] == NEUTRAL            # safe pulse, then released
+    assert log[-1][0] - log[-2][0] >= 0.5 - 0.05                   # held for safe_hold_s
+    assert not os.path.exists(duty)                                # and the channel unexported
+
+
+def test_invalid_configuration_refuses_to_start(tmp_path, ros):
+    env = child_env(DOMAIN)
+    out = subprocess.run([executable('hw_bridge'), '--ros-args', '-p', 'servo_min_us:=1600.0',
+                          '-p', 'servo_neutral_us:=1500.0'], env=env, capture_output=True, text=True, timeout=30)
+    assert out.returncode == 2
+    assert 'servo_neutral_us' in out.stderr
+    out = subprocess.run([executable('hw_bridge'), '--ros-args', '-p', "backend:=can"],
+                         env=env, capture_output=True, text=True, timeout=30)
+    assert out.returncode == 2 and "'backend'" in out.stderr
+
+
+def test_configure_fails_cleanly_without_the_device(tmp_path, ros):
+    env = child_env(DOMAIN)
+    bridge = subprocess.Popen([executable('hw_bridge'), '--ros-args', '-p', f'serial_port:={tmp_path}/none'],
+                              env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    probe = Probe()
+    try:
+        assert probe.state() == 'unconfigured'
+        assert not probe.transition(Transition.TRANSITION_CONFIGURE)
+        assert probe.state() == 'unconfigured'
+    finally:
+        probe.close()
+        assert stop(bridge) == 0
+    assert 'serial_port' in bridge.stdout.read()
