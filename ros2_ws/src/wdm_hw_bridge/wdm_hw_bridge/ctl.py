@@ -1,6 +1,7 @@
 """hw_bridge_ctl: drive the hw_bridge lifecycle node and its services from a shell (no ros2cli needed).
 
     hw_bridge_ctl up                    # configure (if unconfigured) and activate; exit 0 when active
+    hw_bridge_ctl up --inclinometer FILE          # ... zeroing (set_zero) between configure and activate
     hw_bridge_ctl configure | activate | deactivate | cleanup | shutdown
     hw_bridge_ctl state                 # print the lifecycle state
     hw_bridge_ctl zero --reference-deg 7.0        # set_zero from an inclinometer reading (degrees)
@@ -56,15 +57,28 @@ class Ctl:
         req.transition.id = transition_id
         return bool(self.call(ChangeState, 'change_state', req).success)
 
-    def up(self) -> bool:
+    def up(self, zero_args=None) -> bool:
         state = self.state()
         if state == 'unconfigured' and not self.transition(Transition.TRANSITION_CONFIGURE):
             print(f'{self.name}: configure failed (see the node log)', file=sys.stderr)
+            return False
+        if zero_args is not None and not self.zero(zero_args):
             return False
         if self.state() == 'inactive' and not self.transition(Transition.TRANSITION_ACTIVATE):
             print(f'{self.name}: activate failed', file=sys.stderr)
             return False
         return self.state() == 'active'
+
+
+    def zero(self, args) -> bool:
+        for attempt in range(args.retries + 1):
+            if attempt:
+                time.sleep(0.5)
+            res = self.call(SetZero, 'set_zero', SetZero.Request(reference_angle=_reference(args)))
+            print(f'{res.message} (zero_offset_counts {res.zero_offset_counts})')
+            if res.success:
+                return True
+        return False
 
 
 def _reference(args) -> float:
@@ -82,7 +96,8 @@ def run(ctl: Ctl, args) -> int:
         print(ctl.state())
         return 0
     if cmd == 'up':
-        ok = ctl.up()
+        zero = args if (args.reference_deg is not None or args.inclinometer) else None
+        ok = ctl.up(zero)
         print(f'{ctl.name}: {ctl.state()}')
         return 0 if ok else 1
     if cmd in TRANSITIONS:
@@ -94,10 +109,7 @@ def run(ctl: Ctl, args) -> int:
         print(res.message)
         ok = res.success
     else:   # zero
-        req = SetZero.Request(reference_angle=_reference(args))
-        res = ctl.call(SetZero, 'set_zero', req)
-        print(f'{res.message} (zero_offset_counts {res.zero_offset_counts})')
-        ok = res.success
+        ok = ctl.zero(args)
     if cmd in TRANSITIONS or cmd == 'shutdown':
         print(f'{ctl.name}: {cmd} {"done" if ok else "FAILED"}; state {ctl.state() if cmd != "shutdown" else "finalized"}')
     return 0 if ok else 1
@@ -110,17 +122,12 @@ def main(argv=None) -> None:
     ap.add_argument('--timeout', type=float, default=10.0, help='s to wait for the node')
     ap.add_argument('--reference-deg', type=float)
     ap.add_argument('--inclinometer')
-    ap.add_argument('--retries', type=int, default=0, help='zero: retry this many times, 0.5 s apart')
+    ap.add_argument('--retries', type=int, default=0, help='set_zero: retry this many times, 0.5 s apart')
     args, ros_args = ap.parse_known_args(argv)
     rclpy.init(args=ros_args)
     ctl = Ctl(args.node, args.timeout)
     try:
         code = run(ctl, args)
-        for _ in range(args.retries if args.command == 'zero' else 0):
-            if code == 0:
-                break
-            time.sleep(0.5)
-            code = run(ctl, args)
     except NoAnswer as exc:
         print(f'hw_bridge_ctl: {exc}', file=sys.stderr)
         code = 3

@@ -10,6 +10,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from std_srvs.srv import Trigger
 from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
@@ -124,6 +125,13 @@ class HwBridge(LifecycleNode):
 
     # ------------------------------------------------------------- callbacks
     def _on_poll(self) -> None:
+        try:
+            self._poll()
+        except RCLError:
+            if self.context.ok():
+                raise            # a real error; a SIGINT racing the publish is not
+
+    def _poll(self) -> None:
         now = mono()
         ros_now = self.get_clock().now().nanoseconds * 1e-9
         for r in self.bridge.step(now):
