@@ -1,0 +1,113 @@
+"""Bridge (backend + mapping + safety) on the real device path, emulator in a thread:
+index zeroing, zero lost on a board restart, jumps, stale data, CRC bursts, wing encoder."""
+
+import math
+import time
+
+import pytest
+
+from wdm_hw_bridge.bridge import ERROR, Bridge
+from wdm_hw_bridge.config import config_from_params
+from wdm_hw_bridge.emulator.harness import SERVO, EmulatorThread, faults, make_rig
+from wdm_hw_bridge.emulator.serial_board import SerialBoard
+from wdm_hw_bridge.emulator.sysfs_tree import SysfsTree
+
+DEG = math.pi / 180.0
+
+
+@pytest.fixture
+def cleanup():
+    items = []
+    yield items
+    for item in reversed(items):
+        item.stop() if hasattr(item, 'stop') else item.close()
+
+
+def serial_bridge(tmp_path, cleanup, rig_kw=None, board_kw=None, **params):
+    link = str(tmp_path / 'ttyWDM0')
+    board = SerialBoard(make_rig(**(rig_kw or {})), SERVO, link, faults(), **(board_kw or {}))
+    emu = EmulatorThread(board)
+    bridge = Bridge(config_from_params(dict({'serial_port': link}, **params)))
+    cleanup += [emu, bridge]
+    bridge.open(time.monotonic())
+    return emu, board, bridge
+
+
+def run(bridge, seconds, phi=None):
+    out = []
+    t_end = time.monotonic() + seconds
+    while time.monotonic() < t_end:
+        now = time.monotonic()
+        if phi is not None:
+            bridge.command(now, phi)
+        out += bridge.step(now)
+        time.sleep(0.005)
+    return out
+
+
+def test_index_pulse_zeroes_and_enables_commands(tmp_path, cleanup):
+    emu, board, bridge = serial_bridge(tmp_path, cleanup, rig_kw={'theta0': math.radians(2.0), 'count_offset': 777},
+                                       board_kw={'index_angle': 5 * DEG},
+                                       index_zero=True, index_angle_deg=5.0, reconnect_period_s=0.1)
+    bridge.activate(time.monotonic())
+    run(bridge, 0.1)
+    assert not bridge.sup.zeroed
+    assert not bridge.command(time.monotonic(), -25 * DEG)[0]          # refused: not zeroed
+    # released at 2 deg, the rig settles to its rest angle (7 deg at phi = 0), passing the index at 5 deg
+    run(bridge, 1.0)
+    assert bridge.sup.zeroed and bridge.zero_source == 'index'
+    readings = run(bridge, 0.2)
+    with emu.lock:
+        theta = board.rig.theta
+    assert readings[-1].theta == pytest.approx(theta, abs=0.5 * DEG)   # the index gives the true angle
+    assert bridge.command(time.monotonic(), -25 * DEG)[0]
+    # a restarted board loses the counts: zero invalid, commands refused again
+    emu.request('reboot')
+    run(bridge, 0.3)
+    assert bridge.counters['device_resets'] == 1 and not bridge.sup.zeroed
+
+
+def test_jump_fault_and_stale_fault(tmp_path, cleanup):
+    emu, board, bridge = serial_bridge(tmp_path, cleanup, require_zero=False, command_timeout_s=1.0)
+    bridge.activate(time.monotonic())
+    assert len(run(bridge, 0.3, phi=-10 * DEG)) > 40
+    assert bridge.pulse_us == pytest.approx(SERVO.pulse_us(-10 * DEG))
+    emu.request('jump', 300)                                      # 53 deg in one sample
+    run(bridge, 0.2, phi=-10 * DEG)
+    assert bridge.sup.fault.startswith('implausible jump')
+    assert bridge.pulse_us == pytest.approx(1500.0)
+    assert run(bridge, 0.2) == []                                 # not published while latched
+    diag = {s.name: s for s in bridge.diagnostics(time.monotonic())}
+    assert diag['hw_bridge: encoder'].level == ERROR and 'jump' in diag['hw_bridge: encoder'].message
+    assert bridge.reset(time.monotonic())[0]
+    assert run(bridge, 0.2)
+    emu.request('silence', 0.3)                                   # the board hangs
+    run(bridge, 0.25, phi=-10 * DEG)
+    assert bridge.sup.fault.startswith('stale data')
+    assert bridge.pulse_us == pytest.approx(1500.0)
+
+
+def test_crc_error_burst_latches(tmp_path, cleanup):
+    emu, board, bridge = serial_bridge(tmp_path, cleanup, require_zero=False, max_frame_errors=5)
+    bridge.activate(time.monotonic())
+    run(bridge, 0.2)
+    emu.request('corrupt', 0.02)                                  # a few bad frames: counted, no fault
+    run(bridge, 0.4)
+    assert bridge.sup.fault is None and 0 < bridge.counters['frame_errors'] < 5
+    emu.request('corrupt', 0.5)
+    run(bridge, 0.5)
+    assert bridge.sup.fault.startswith('frame errors')
+
+
+def test_sysfs_wing_encoder(tmp_path, cleanup):
+    rig = make_rig()
+    tree = SysfsTree(rig, SERVO, str(tmp_path), faults(), wing_count='count1')
+    emu = EmulatorThread(tree)
+    bridge = Bridge(config_from_params({'backend': 'sysfs', 'sysfs_root': str(tmp_path),
+                                        'wing_counter_count': 'count1', 'require_zero': False}))
+    cleanup += [emu, bridge]
+    bridge.open(time.monotonic())
+    assert bridge.backend.has_wing
+    bridge.activate(time.monotonic())
+    readings = run(bridge, 0.8, phi=-20 * DEG)
+    assert readings[-1].phi == pytest.approx(-20 * DEG, abs=0.5 * DEG)
