@@ -10,6 +10,8 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>wdm_msgs</exec_depend>
+  <exec_depend>wdm_ros</exec_depend>
+  <exec_depend>wdm_core</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

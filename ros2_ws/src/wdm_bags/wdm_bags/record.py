@@ -21,8 +21,18 @@ from . import bagfile as bf
 from .cliargs import split_ros_args
 from .runinfo import parse_meta, repo_root, run_config
 
-RIG_TOPICS = ['/wdm/encoder', '/wdm/wing_cmd', '/wdm/wing_angle', '/wdm/estimates',
-              '/wdm/controller_state', '/clock']
+# The rig's topics, their types and the QoS their publishers offer (wdm_ros.topics).  These
+# are subscribed at start-up, before discovery, so a fast (lockstep) run is recorded from
+# its first message.  (type, durability)
+RIG_TYPES = {
+    '/wdm/encoder': ('wdm_msgs/msg/EncoderReading', 'volatile'),
+    '/wdm/wing_cmd': ('wdm_msgs/msg/WingCommand', 'volatile'),
+    '/wdm/wing_angle': ('wdm_msgs/msg/WingAngle', 'volatile'),
+    '/wdm/estimates': ('wdm_msgs/msg/ParameterEstimates', 'transient_local'),
+    '/wdm/controller_state': ('wdm_msgs/msg/ControllerState', 'volatile'),
+    '/clock': ('rosgraph_msgs/msg/Clock', 'volatile'),
+}
+RIG_TOPICS = list(RIG_TYPES)
 SUB_DEPTH = 1000
 
 
@@ -96,7 +106,7 @@ class Recorder:
         self.error: Optional[str] = None
 
     def discover(self) -> None:
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        """Subscribe to newly seen selected topics; note the offers of new publishers."""
         for topic, types in self.node.get_topic_names_and_types():
             if topic in self.channels:
                 self._merge_offers(topic)
@@ -115,41 +125,62 @@ class Recorder:
                       file=sys.stderr, flush=True)
                 continue
             offers = [_qos_dict(p.qos_profile) for p in pubs]
-            reliable = all(o['reliability'] == 'reliable' for o in offers)
-            latched = all(o['durability'] == 'transient_local' for o in offers)
-            qos = QoSProfile(
-                history=HistoryPolicy.KEEP_LAST, depth=SUB_DEPTH,
-                reliability=(ReliabilityPolicy.RELIABLE if reliable
-                             else ReliabilityPolicy.BEST_EFFORT),
-                durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
-                            else DurabilityPolicy.VOLATILE))
+            self.subscribe(topic, msgtype, cls, offers, _hash_str(pubs[0].topic_type_hash))
+
+    def presubscribe(self) -> None:
+        """Subscribe to the selected rig topics right away (known types and offers)."""
+        for topic, (msgtype, durability) in RIG_TYPES.items():
+            if not self.select(topic) or topic in self.channels:
+                continue
             try:
-                encoding, text = bf.message_definition(msgtype)
-            except bf.MissingDefinitionError as exc:
-                print(f'record: no .msg definition for {exc} ({topic}); the bag will not be '
-                      f'self-describing for it', file=sys.stderr, flush=True)
-                encoding, text = 'unknown', ''
-            type_hash = (_hash_str(pubs[0].topic_type_hash)
-                         or bf.type_hash_from_share(msgtype))
-            info = bf.TopicInfo(name=topic, msgtype=msgtype, qos=_dedup(offers),
-                                type_hash=type_hash, schema_encoding=encoding,
-                                schema_text=text)
-            try:
-                cid = self.writer.add_topic(info)
-            except bf.BagWriteError as exc:
-                self.error = str(exc)
-                return
-            self.channels[topic] = cid
-            self.subs.append(self.node.create_subscription(
-                cls, topic, self._callback(cid), qos, raw=True))
-            print(f'record: subscribed to {topic} [{msgtype}]', file=sys.stderr, flush=True)
+                cls = _import_type(msgtype)
+            except (ImportError, AttributeError):
+                continue
+            depth = 1 if durability == 'transient_local' else 50
+            offer = bf.make_qos(1, depth, 1, 1 if durability == 'transient_local' else 2)
+            self.subscribe(topic, msgtype, cls, [offer], '')
+
+    def subscribe(self, topic: str, msgtype: str, cls, offers: List[Dict],
+                  type_hash: str) -> None:
+        """Register the topic in the bag and create its raw subscription."""
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        reliable = all(o['reliability'] == 'reliable' for o in offers)
+        latched = all(o['durability'] == 'transient_local' for o in offers)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=SUB_DEPTH,
+            reliability=(ReliabilityPolicy.RELIABLE if reliable
+                         else ReliabilityPolicy.BEST_EFFORT),
+            durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                        else DurabilityPolicy.VOLATILE))
+        try:
+            encoding, text = bf.message_definition(msgtype)
+        except bf.MissingDefinitionError as exc:
+            print(f'record: no .msg definition for {exc} ({topic}); the bag will not be '
+                  f'self-describing for it', file=sys.stderr, flush=True)
+            encoding, text = 'unknown', ''
+        type_hash = type_hash or bf.type_hash_from_share(msgtype)
+        info = bf.TopicInfo(name=topic, msgtype=msgtype, qos=_dedup(offers),
+                            type_hash=type_hash, schema_encoding=encoding,
+                            schema_text=text)
+        try:
+            cid = self.writer.add_topic(info)
+        except bf.BagWriteError as exc:
+            self.error = str(exc)
+            return
+        self.channels[topic] = cid
+        self.subs.append(self.node.create_subscription(
+            cls, topic, self._callback(cid), qos, raw=True))
+        print(f'record: subscribed to {topic} [{msgtype}]', file=sys.stderr, flush=True)
 
     def _merge_offers(self, topic: str) -> None:
+        """Keep the offers of publishers seen later (metadata.yaml lists them all)."""
         info = self.writer.topics[self.channels[topic]]
         for pub in self.node.get_publishers_info_by_topic(topic):
             offer = _qos_dict(pub.qos_profile)
             if offer not in info.qos:
                 info.qos.append(offer)
+            if not info.type_hash:
+                info.type_hash = _hash_str(pub.topic_type_hash)
 
     def _callback(self, cid: int):
         writer = self.writer
@@ -233,6 +264,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     node = rclpy.create_node('wdm_bag_recorder', enable_rosout=False,
                              start_parameter_services=False)
     rec = Recorder(node, writer, make_selector(args))
+    rec.presubscribe()
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     print(f'record: writing {bag_dir}', file=sys.stderr, flush=True)

@@ -1,0 +1,83 @@
+"""`ros2 run wdm_bags excitation`: open-loop multi-frequency phi on /wdm/wing_cmd.
+
+trigger 'timer' (hardware, real time): publishes at rate_hz, stamped with the node clock.
+trigger 'sample' (the lockstep simulator): answers every /wdm/encoder sample with the command
+for that sample's stamp (header.stamp copied exactly), as the lockstep protocol requires.
+Ends by itself (exit 0) after duration_s.  Parameters: config/excitation.yaml.
+"""
+
+import math
+import sys
+
+from rclpy.node import Node
+from rclpy.task import Future
+
+from wdm_core.errors import ConfigError
+from wdm_msgs.msg import EncoderReading, WingCommand
+from wdm_ros.params import ParamSpec, declare_params
+from wdm_ros.run import run_node
+from wdm_ros.time import from_stamp
+from wdm_ros.topics import ENCODER, WING_CMD, rig_qos
+
+from .excitation_signal import Excitation
+
+SPECS = [
+    ParamSpec('offset_deg', 0.0, 'mean wing incidence phi (deg)', -45.0, 45.0),
+    ParamSpec('amplitudes_deg', [4.0, 3.0, 2.0], 'amplitude of each sine (deg)'),
+    ParamSpec('frequencies_hz', [0.2, 0.7, 1.4], 'frequency of each sine (Hz)'),
+    ParamSpec('phases_deg', [0.0, 60.0, 150.0], 'phase of each sine (deg); [] = all 0'),
+    ParamSpec('duration_s', 30.0, 'length of the excitation (s); the node then exits', 0.1, 3600.0),
+    ParamSpec('ramp_s', 2.0, 'raised-cosine fade in/out (s)', 0.0, 600.0),
+    ParamSpec('trigger', 'timer', "'timer' (real time, rate_hz) or 'sample' (one per encoder sample)"),
+    ParamSpec('rate_hz', 61.03, 'command rate in timer mode (Hz)', 1.0, 1000.0),
+]
+
+
+class ExcitationNode(Node):
+    """Publishes the excitation; completes done_future at the end."""
+
+    def __init__(self) -> None:
+        super().__init__('excitation')
+        v = declare_params(self, SPECS)
+        if v['trigger'] not in ('timer', 'sample'):
+            raise ConfigError('trigger', "must be 'timer' or 'sample'")
+        phases = v['phases_deg'] if v['phases_deg'] else []
+        self.signal = Excitation(
+            offset=math.radians(v['offset_deg']),
+            amplitudes=tuple(math.radians(a) for a in v['amplitudes_deg']),
+            frequencies=tuple(float(f) for f in v['frequencies_hz']),
+            phases=tuple(math.radians(p) for p in phases),
+            duration=float(v['duration_s']), ramp=float(v['ramp_s'])).validate()
+        self.done_future = Future()
+        self.t_first = None
+        self.pub = self.create_publisher(WingCommand, WING_CMD, rig_qos())
+        if v['trigger'] == 'sample':
+            self.create_subscription(EncoderReading, ENCODER, self.on_sample, rig_qos())
+        else:
+            self.create_timer(1.0 / v['rate_hz'], self.on_timer)
+
+    def command(self, stamp, t: float) -> None:
+        if self.t_first is None:
+            self.t_first = t
+        elapsed = t - self.t_first
+        msg = WingCommand()
+        msg.header.stamp = stamp
+        msg.phi = self.signal.phi(elapsed)
+        self.pub.publish(msg)
+        if elapsed >= self.signal.duration and not self.done_future.done():
+            self.done_future.set_result(True)
+
+    def on_sample(self, sample: EncoderReading) -> None:
+        self.command(sample.header.stamp, from_stamp(sample.header.stamp))
+
+    def on_timer(self) -> None:
+        now = self.get_clock().now()
+        self.command(now.to_msg(), now.nanoseconds * 1e-9)
+
+
+def main(args=None):
+    sys.exit(run_node(ExcitationNode, args, name='excitation'))
+
+
+if __name__ == '__main__':
+    main()
