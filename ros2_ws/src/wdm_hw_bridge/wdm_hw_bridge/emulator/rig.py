@@ -25,7 +25,8 @@ class RigOptions:
     direction: int = 1
     count_offset: int = 0
     wing_counts_per_rev: int = 4096
-    theta0: Optional[float] = None     # rad; None = rest angle at phi = 0
+    theta0: Optional[float] = None     # rad; None = rest angle at phi = 0 (servo at 0), else at rest there
+                                       # with the servo at the trim incidence
     servo: ServoParams = ServoParams()  # wdm_core's hobby-servo defaults (400 deg/s, +-45 deg, 20 ms lag)
     integration_rate_hz: float = 1000.0
 
@@ -40,7 +41,8 @@ class Rig:
         model = PlantModel(p, tm)
         theta0 = opts.theta0 if opts.theta0 is not None else equilibrium_theta(0.0, p, tm)
         self.plant = Plant(model, opts.servo, counts_per_rev=opts.counts_per_rev, theta0=theta0,
-                           integration_rate_hz=opts.integration_rate_hz, phi0=0.0)
+                           integration_rate_hz=opts.integration_rate_hz,
+                           phi0=0.0 if opts.theta0 is None else None)
         self.t = 0.0
         self.frozen = False
         self.jump = 0

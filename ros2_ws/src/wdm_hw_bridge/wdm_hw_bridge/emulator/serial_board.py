@@ -67,7 +67,7 @@ class SerialBoard:
         self.index_raw: Optional[int] = None
         self._prev_theta: Optional[float] = None
         if not hasattr(self, 'phi_cmd'):
-            self.phi_cmd = 0.0              # the servo holds where it is across a reboot
+            self.phi_cmd = self.rig.phi     # the servo holds where it is (also across a reboot)
 
     # ------------------------------------------------------------- pty
     def _open_pty(self) -> None:

@@ -53,7 +53,7 @@ class SysfsTree:
         self.count_dir = os.path.join(self.dev, counter_count)
         self.wing_dir = os.path.join(self.dev, wing_count) if wing_count else None
         self.chip = os.path.join(root, 'class', 'pwm', pwm_chip)
-        self.phi_cmd = 0.0
+        self.phi_cmd = rig.phi          # the servo holds where it is until pulses come
         self.pulse_us: Optional[float] = None
         self._base = self.rig.counts()
         self._counts = self.rig.opts.count_offset   # the counter's value (unwrapped)

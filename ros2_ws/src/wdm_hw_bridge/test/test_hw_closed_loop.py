@@ -1,0 +1,108 @@
+"""The whole loop in real time: emulated rig (serial board on a pty, the core's plant with the
+delta wing) -> hw_bridge -> adaptive_controller (timer trigger, delta_adaptive) -> hw_bridge ->
+emulated rig, for one maneuver of the paper (16.7 s).  The tracking error through the bridge is
+compared with the headless lockstep batch run of the same experiment (wdm_core.batch)."""
+
+import math
+import subprocess
+import time
+
+import pytest
+import rclpy
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState
+from rclpy.executors import SingleThreadedExecutor
+from wdm_msgs.msg import ControllerState
+from wdm_msgs.srv import SetZero
+from wdm_ros import topics
+
+from wdm_hw_bridge.emulator.harness import child_env, executable, pick_domain_id, read_state, start_emulator, stop
+
+PERIOD = 16.7          # s, one maneuver
+WINDOW = (4.0, PERIOD)  # s of controller time: after the initial hold's transient
+
+try:
+    CONTROLLER = executable('adaptive_controller', 'wdm_controller')
+    from wdm_core import batch
+    CONFIGS = batch.experiment_files('delta_adaptive')
+except Exception as exc:   # noqa: BLE001 - the controller package is someone else's
+    CONTROLLER = None
+    SKIP_REASON = f'wdm_controller not installed: {exc}'
+
+
+def rms(values):
+    return math.sqrt(sum(v * v for v in values) / len(values))
+
+
+def batch_reference():
+    """RMS tracking error (rad) of the lockstep batch run over WINDOW, and the theta_d spread (rad)."""
+    res = batch.run(batch.merged_params(CONFIGS, 'plant_sim'), batch.merged_params(CONFIGS, 'adaptive_controller'),
+                    duration=PERIOD)
+    rows = [r for r in res.rows if WINDOW[0] <= r['t'] < WINDOW[1]]
+    mean = sum(r['theta_d'] for r in rows) / len(rows)
+    return rms([r['e'] for r in rows]), rms([r['theta_d'] - mean for r in rows])
+
+
+@pytest.mark.skipif(CONTROLLER is None, reason='wdm_controller not installed')
+def test_closed_loop_through_the_bridge_tracks_the_maneuver(tmp_path):
+    domain = pick_domain_id()
+    env = child_env(domain)
+    procs = []
+    rclpy.init(domain_id=domain)
+    node = rclpy.create_node('hw_loop_probe')
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    states = []
+    node.create_subscription(ControllerState, topics.CONTROLLER_STATE, states.append, topics.rig_qos())
+
+    def call(srv_type, name, req):
+        client = node.create_client(srv_type, f'/hw_bridge/{name}')
+        assert client.wait_for_service(timeout_sec=15.0), name
+        fut = client.call_async(req)
+        ex.spin_until_future_complete(fut, timeout_sec=10.0)
+        return fut.result()
+
+    try:
+        emu, info = start_emulator('serial', str(tmp_path), env, ['--plant', 'experiment', '--test-model',
+                                                                    'delta_wing', '--theta0-deg', '15.0'])
+        procs.append(emu)
+        procs.append(subprocess.Popen([executable('hw_bridge'), '--ros-args', '-p',
+                                       f'serial_port:={info["serial_port"]}'],
+                                      env=env, stdout=open(tmp_path / 'bridge.log', 'w'), stderr=subprocess.STDOUT))
+        procs.append(subprocess.Popen([CONTROLLER, '--ros-args', '--params-file', CONFIGS[1], '--params-file',
+                                       CONFIGS[2], '-p', 'trigger:=timer', '-p', 'use_sim_time:=false'],
+                                      env=env, stdout=open(tmp_path / 'controller.log', 'w'),
+                                      stderr=subprocess.STDOUT))
+        req = ChangeState.Request()
+        req.transition.id = Transition.TRANSITION_CONFIGURE
+        assert call(ChangeState, 'change_state', req).success
+        incl = float(open(info['inclinometer']).read())
+        assert call(SetZero, 'set_zero', SetZero.Request(reference_angle=math.radians(incl))).success
+        req.transition.id = Transition.TRANSITION_ACTIVATE
+        assert call(ChangeState, 'change_state', req).success
+        t_end = time.monotonic() + PERIOD + 6.0
+        while time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.01)
+            if states and states[-1].maneuver_cycle >= 1:
+                break
+        true_theta_deg = read_state(info)['theta_deg']
+    finally:
+        for proc in reversed(procs):
+            stop(proc)
+        ex.remove_node(node)
+        node.destroy_node()
+        rclpy.shutdown()
+
+    steps = [s for s in states if not math.isnan(s.xi)]      # control steps (not safe holds)
+    t0 = steps[0].header.stamp.sec + steps[0].header.stamp.nanosec * 1e-9
+    window = [s for s in steps if WINDOW[0] <= s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 - t0 < WINDOW[1]
+              and s.maneuver_cycle == 0]
+    assert len(window) > 0.9 * 61.03 * (WINDOW[1] - WINDOW[0])               # the loop ran at the control rate
+    err = rms([s.e for s in window])
+    ref_err, spread = batch_reference()
+    print(f'through the bridge: rms e = {math.degrees(err):.3f} deg over {len(window)} steps; '
+          f'batch (lockstep, no bridge): {math.degrees(ref_err):.3f} deg; theta_d spread {math.degrees(spread):.2f} deg')
+    assert spread > math.radians(5.0)                                          # a real maneuver
+    assert err < 0.3 * spread                                                  # it tracks it
+    assert err < 1.5 * ref_err + math.radians(0.5)                             # about as well as without hardware
+    assert math.isfinite(true_theta_deg)
