@@ -37,6 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help='seconds to wait after creating the publishers (discovery)')
     p.add_argument('--wait-subscribers', type=float, default=0.0,
                    help='wait up to this many seconds for a subscriber on every topic')
+    p.add_argument('--subscribers', type=int, default=1,
+                   help='with --wait-subscribers: how many subscribers each topic needs')
     p.add_argument('--spin-us', type=float, default=300.0,
                    help='busy-wait this long before each message for timing accuracy')
     p.add_argument('--timing-log', help='write topic,log_time_ns,wall_ns per message (CSV)')
@@ -153,7 +155,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         from rclpy.qos import QoSProfile
         from rosgraph_msgs.msg import Clock
         clock_pub = node.create_publisher(Clock, '/clock', QoSProfile(depth=10))
-    _wait_for_subscribers(pubs, args.wait_subscribers, stop)
+    _wait_for_subscribers(pubs, args.wait_subscribers, stop, args.subscribers)
     time.sleep(max(0.0, args.delay))
     print(f'play: {reader.path}: {len(pubs)} topics at rate {args.rate}', file=sys.stderr,
           flush=True)
@@ -176,10 +178,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     return 0
 
 
-def _wait_for_subscribers(pubs, timeout: float, stop) -> None:
+def _wait_for_subscribers(pubs, timeout: float, stop, needed: int = 1) -> None:
     deadline = time.monotonic() + timeout
     while timeout > 0 and not stop['flag'] and time.monotonic() < deadline:
-        if all(p.get_subscription_count() > 0 for p in pubs.values()):
+        if all(p.get_subscription_count() >= needed for p in pubs.values()):
             return
         time.sleep(0.05)
 
