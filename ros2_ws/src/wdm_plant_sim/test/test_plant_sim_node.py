@@ -150,7 +150,13 @@ def test_real_time_settles_at_core_equilibrium_at_500_hz(tmp_path, ros_context):
         assert probe.encoder, f'no encoder samples; log:\n{log.read_text()}'
         for phi_deg in (0.0, -4.0):
             phi = pick_phi(phi_deg, p, tm)
-            t_end = time.monotonic() + 5.0
+            # the servo has the command once /wdm/wing_angle shows it (discovery can lag)
+            t_end = time.monotonic() + 10.0
+            while time.monotonic() < t_end and not (probe.wing and abs(probe.wing[-1].phi - phi) < 1e-6):
+                probe.command(phi)
+                spin_for(executor, 0.05)
+            assert abs(probe.wing[-1].phi - phi) < 1e-6, 'the plant never applied the command'
+            t_end = time.monotonic() + 5.0        # > 4.5 decay times of the slowest mode
             while time.monotonic() < t_end:
                 probe.command(phi)
                 spin_for(executor, 0.05)
@@ -165,13 +171,13 @@ def test_real_time_settles_at_core_equilibrium_at_500_hz(tmp_path, ros_context):
             assert probe.wing[-1].phi == pytest.approx(phi, abs=1e-9)
             assert 5.0 < math.degrees(theta_eq) < 25.0
             last_phi = phi
-        # the publish rate: 500 Hz in real time
-        times = [t for t, _ in probe.encoder[-300:]]
-        stamps = [from_stamp(msg.header.stamp) for _, msg in probe.encoder[-300:]]
-        rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
-        assert rate == pytest.approx(500.0, rel=0.15)
-        assert (times[-1] - times[0]) == pytest.approx(stamps[-1] - stamps[0], rel=0.2)  # real time
-        assert all(b > a for a, b in zip(stamps, stamps[1:]))
+        # the publish rate: 500 Hz in real time (averaged over the whole run after start-up)
+        late = [(t, from_stamp(msg.header.stamp)) for t, msg in probe.encoder
+                if t > probe.encoder[0][0] + 1.0]
+        wall_span, stamp_span = late[-1][0] - late[0][0], late[-1][1] - late[0][1]
+        assert (len(late) - 1) / stamp_span == pytest.approx(500.0, rel=0.15)
+        assert wall_span == pytest.approx(stamp_span, rel=0.05)       # real time
+        assert all(b[1] > a[1] for a, b in zip(late, late[1:]))
         # a NaN command is rejected with a warning and the last valid command held
         start = len(probe.encoder)
         for _ in range(10):
