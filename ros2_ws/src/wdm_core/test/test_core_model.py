@@ -67,7 +67,10 @@ def test_sign_conventions_physical():
 
 
 def test_equilibrium_no_drag_closed_form():
-    """With D = 0 and psi = gamma: l L_a (theta + phi) cos(b) = W g c cos(b) => theta + phi = W g c / (l L_a)."""
+    """With D = 0 and psi = gamma: l L_a (theta + phi) cos(b) = W g c cos(b).
+
+    So theta + phi = W g c / (l L_a) for every theta.
+    """
     p = replace(T1, drag_coeffs=(0.0, 0.0, 0.0))
     alpha_trim = W_G_C / (L_ARM * LIFT_SLOPE_T1)
     assert math.degrees(alpha_trim) == pytest.approx(11.33, abs=0.01)
@@ -91,7 +94,8 @@ def test_equilibrium_with_table1_drag_by_quadratic_formula():
     # round trip over the range
     for theta_deg in (5.0, 20.0, 40.0):
         phi = m.equilibrium_phi(theta_deg * DEG, T1)
-        assert m.equilibrium_theta(phi, T1, theta_guess=theta_deg * DEG) == pytest.approx(theta_deg * DEG, abs=1e-10)
+        theta = m.equilibrium_theta(phi, T1, theta_guess=theta_deg * DEG)
+        assert theta == pytest.approx(theta_deg * DEG, abs=1e-10)
 
 
 def test_no_wind_pendulum():

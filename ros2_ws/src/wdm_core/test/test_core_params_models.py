@@ -113,7 +113,10 @@ def _mean_abs_moments(p: PlantParams, tm, lo_deg: float, hi_deg: float):
 
 
 def test_delta_wing_is_a_quarter_of_the_aerodynamic_moment():
-    """The YAML's definition: mean|M_m,aero| / (mean|M_m,aero| + mean|M_a|) over the maneuver range, trimmed."""
+    """The YAML's definition, at rest and trimmed over the maneuver range.
+
+    mean|M_m,aero| / (mean|M_m,aero| + mean|M_a|) = 0.25.
+    """
     design = load_design_notes('delta_wing')
     p = load_plant_params(design['plant'])
     tm = load_test_model('delta_wing')

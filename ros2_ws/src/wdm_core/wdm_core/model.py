@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 from scipy.optimize import brentq
@@ -223,7 +224,10 @@ def model_normal_coefficient(alpha_m: float, test_model: TestModel) -> float:
 
 def model_aero_moment(theta: float, theta_dot: float, p: PlantParams,
                       test_model: TestModel) -> float:
-    """The test model's aerodynamic moment (N*m) about the axle: x_cp q area C_N(alpha_m) - damping theta_dot."""
+    """The test model's aerodynamic moment (N*m) about the axle.
+
+    theta (rad), theta_dot (rad/s): x_cp q area C_N(alpha_m) - damping theta_dot.
+    """
     if test_model.area == 0.0 and test_model.damping == 0.0:
         return 0.0
     alpha_m = model_angle_of_attack(theta, theta_dot, p, test_model)
@@ -265,7 +269,7 @@ def pitch_acceleration(theta: float, theta_dot: float, phi: float, p: PlantParam
     return total_moment(theta, theta_dot, phi, p, test_model) / total_inertia(p, test_model)
 
 
-def f(t: float, x, u, params: PlantModel) -> np.ndarray:
+def f(t: float, x: Sequence[float], u: Sequence[float], params: PlantModel) -> np.ndarray:
     """State derivative (python-control style): x = [theta (rad), theta_dot (rad/s)], u = [phi (rad)].
 
     t (s) is unused (the plant is time invariant) but always passed in.
