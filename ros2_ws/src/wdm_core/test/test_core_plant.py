@@ -115,7 +115,6 @@ def test_plant_starts_at_rest_in_trim_and_settles_at_equilibrium():
     _run(plant, [plant.last_command] * 61)
     assert plant.theta == pytest.approx(10 * DEG, abs=1e-9)
     phi = -12 * DEG
-    _run(Plant(pm, ServoParams()), [])
     plant2 = Plant(pm, ServoParams())
     for k in range(1, 61 * 15):
         plant2.advance(phi, k * T)
