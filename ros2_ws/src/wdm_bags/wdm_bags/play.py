@@ -166,6 +166,10 @@ def main(argv: Optional[List[str]] = None) -> int:
             count += _play_once(reader, pubs, clock_pub, args, stop, log)
             if not args.loop:
                 break
+        # Reliable readers must have every message before the publishers go away.
+        from rclpy.duration import Duration
+        for pub in pubs.values():
+            pub.wait_for_all_acked(Duration(seconds=2.0))
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -55,6 +55,11 @@ def read_open_loop(bag: Path, start_s: float = 0.0, duration_s: float = 0.0
     tp_a, ph_a = np.array(tp), np.array(phi)
     order_t, order_p = np.argsort(tt_a, kind='stable'), np.argsort(tp_a, kind='stable')
     tt_a, th_a, tp_a, ph_a = tt_a[order_t], th_a[order_t], tp_a[order_p], ph_a[order_p]
+    # A sample re-sent with the same stamp (the lockstep plant repeats sample 0 until the
+    # first command) counts once: keep the last of equal stamps.
+    last_t = np.append(np.diff(tt_a) > 0, True)
+    last_p = np.append(np.diff(tp_a) > 0, True)
+    tt_a, th_a, tp_a, ph_a = tt_a[last_t], th_a[last_t], tp_a[last_p], ph_a[last_p]
     t0 = tt_a[0] + start_s
     keep = tt_a >= t0
     if duration_s > 0:
@@ -115,7 +120,8 @@ def simulate(params, t_phi: np.ndarray, phi: np.ndarray, t_out: np.ndarray,
 def initial_state(t: np.ndarray, theta_meas: np.ndarray, offset: float) -> Tuple[float, float]:
     """(theta0, theta_dot0) from the first samples: true angle = measured - offset."""
     n = min(6, len(t))
-    slope = float(np.polyfit(t[:n], theta_meas[:n], 1)[0]) if n >= 2 else 0.0
+    span = float(t[n - 1] - t[0]) if n else 0.0
+    slope = float(np.polyfit(t[:n], theta_meas[:n], 1)[0]) if n >= 2 and span > 0 else 0.0
     return float(theta_meas[0]) - offset, slope
 
 

@@ -1,0 +1,152 @@
+"""validate_model, the excitation node (through the lockstep simulator) and whatif."""
+
+import math
+import re
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wdm_bags import bagfile as bf
+
+WS = Path(__file__).resolve().parents[3]
+pytest.importorskip('wdm_core.model')
+
+
+def _installed(pkg: str, exe: str) -> Path:
+    path = WS / 'install' / pkg / 'lib' / pkg / exe
+    if not path.exists():
+        pytest.skip(f'{pkg} {exe} is not built')
+    return path
+
+
+def _fig4_bag(path: Path, duration: float) -> Path:
+    """An open-loop run of wdm_core's plant stepper with the paper's Fig. 4 plant
+    (damping_scale 1.5, angle_offset 0.47 deg), written with our own writer."""
+    from wdm_core.model import PlantModel
+    from wdm_core.params import load_plant_params, load_test_model
+    from wdm_core.plant import Plant
+    from wdm_core.servo import ServoParams
+
+    from wdm_bags.excitation_signal import Excitation
+    from wdm_bags.synthetic import SyntheticBag
+    ex = Excitation(math.radians(10.0), tuple(math.radians(a) for a in (4.0, 3.0, 2.0)),
+                    (0.2, 0.7, 1.4), (0.0, 1.0, 2.6), duration, 1.0).validate()
+    pm = PlantModel(load_plant_params('table1', damping_scale=1.5,
+                                      angle_offset=math.radians(0.47)),
+                    load_test_model('none'))
+    plant = Plant(pm, ServoParams())
+    bag = SyntheticBag(path, {'wdm.experiment': 'open_loop_excitation (wdm_core Plant)'})
+    period = 1.0 / 61.03
+    for k in range(int(duration / period)):
+        s = plant.sample()
+        bag.encoder(20.0 + s.t, s.theta_measured, s.counts)
+        bag.wing_angle(20.0 + s.t, s.phi_measured)
+        plant.advance(ex.phi(s.t), s.t + period)
+    return bag.close()
+
+
+def _parse_validate(stdout: str):
+    before = float(re.search(r'RMS error before fit: ([\d.]+) deg', stdout).group(1))
+    after = float(re.search(r'RMS error after fit:\s+([\d.]+) deg', stdout).group(1))
+    damping = float(re.search(r'damping_scale\s+\S+\s+([\d.]+)', stdout).group(1))
+    offset = float(re.search(r'angle_offset\s+\S+ deg\s+([-\d.]+) deg', stdout).group(1))
+    return before, after, damping, offset
+
+
+def test_validate_model_recovers_damping_and_offset(tmp_path, exe, ros_env):
+    bag = _fig4_bag(tmp_path / 'fig4', 12.0)
+    res = subprocess.run([str(exe('validate_model')), str(bag), '--out', str(tmp_path / 'v')],
+                         env=ros_env, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    before, after, damping, offset = _parse_validate(res.stdout)
+    assert after < before / 3
+    assert after < 0.1                          # about the encoder quantization (0.05 deg rms)
+    assert damping == pytest.approx(1.5, abs=0.1)
+    assert offset == pytest.approx(0.47, abs=0.03)
+    assert (tmp_path / 'v' / 'validation.png').stat().st_size > 1000
+
+
+def test_open_loop_excitation_through_the_lockstep_simulator(tmp_path, exe, ros_env):
+    plant_exe = _installed('wdm_plant_sim', 'plant_sim')
+    plant_cfg = tmp_path / 'plant.yaml'
+    plant_cfg.write_text('plant_sim:\n  ros__parameters:\n    lockstep: true\n'
+                         '    damping_scale: 1.5\n    angle_offset_deg: 0.47\n'
+                         '    max_sim_time_s: 60.0\n')
+    ex_cfg = tmp_path / 'excitation.yaml'
+    ex_cfg.write_text('excitation:\n  ros__parameters:\n    trigger: sample\n'
+                      '    duration_s: 10.0\n    offset_deg: 10.0\n')
+    bag = tmp_path / 'open_loop'
+    rec = subprocess.Popen([str(exe('record')), '-o', str(bag), '--experiment',
+                            'open_loop_excitation'], env=ros_env,
+                           stderr=subprocess.PIPE, text=True)
+    plant = None
+    try:
+        time.sleep(1.0)
+        plant = subprocess.Popen([str(plant_exe), '--ros-args', '--params-file',
+                                  str(plant_cfg)], env=ros_env, stderr=subprocess.DEVNULL,
+                                 stdout=subprocess.DEVNULL)
+        time.sleep(2.0)                          # the recorder matches the plant first
+        ex = subprocess.run([str(exe('excitation')), '--ros-args', '--params-file',
+                             str(ex_cfg)], env=ros_env, capture_output=True, text=True,
+                            timeout=60)
+        assert ex.returncode == 0, ex.stderr      # ends by itself after duration_s
+        time.sleep(0.5)
+    finally:
+        if plant is not None:
+            plant.send_signal(signal.SIGINT)
+            plant.wait(timeout=15)
+        rec.send_signal(signal.SIGINT)
+        _, err = rec.communicate(timeout=20)
+    assert rec.returncode == 0, err
+    reader = bf.BagReader(bag)
+    counts = {n: t.message_count for n, t in reader.topics.items()}
+    assert counts['/wdm/wing_cmd'] >= int(10.0 * 61.03)
+    assert counts['/wdm/encoder'] >= counts['/wdm/wing_cmd']
+    res = subprocess.run([str(exe('validate_model')), str(bag)], env=ros_env,
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    before, after, damping, offset = _parse_validate(res.stdout)
+    assert after < before and after < 0.15
+    assert damping == pytest.approx(1.5, abs=0.15)
+    assert offset == pytest.approx(0.47, abs=0.05)
+
+
+def test_whatif_runs_the_controller_on_a_recorded_encoder_stream(tmp_path, exe, ros_env):
+    _installed('wdm_controller', 'adaptive_controller')
+    from wdm_bags.decode import typestore_for
+    from wdm_bags.synthetic import SyntheticBag
+    src = SyntheticBag(tmp_path / 'source', {'wdm.experiment': 'recorded run'})
+    n = int(4.0 * 61.03)
+    for i in range(n):
+        t = i / 61.03
+        src.encoder(70.0 + t, math.radians(5.0) * math.sin(2 * math.pi * 0.3 * t), i)
+    src = src.close()
+    params = tmp_path / 'gains.yaml'
+    params.write_text('adaptive_controller:\n  ros__parameters:\n    g1: 0.5\n    kp: 120.0\n')
+    out = tmp_path / 'whatif'
+    res = subprocess.run([str(exe('whatif')), str(src), '--params-file', str(params), '-o',
+                          str(out), '--rate', '2'], env=ros_env, capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    reader = bf.BagReader(out)
+    assert reader.topics['/wdm/encoder'].message_count == n
+    assert reader.topics['/wdm/controller_state'].message_count == n   # one step per sample
+    assert reader.custom_data['whatif.source_bag'] == str(src.resolve())
+    assert ('gains.yaml', params.read_bytes()) in reader.attachments
+    store = typestore_for(reader.topics.values())
+    stamps_enc, stamps_state, betas = [], [], []
+    for item in reader.messages(['/wdm/encoder', '/wdm/controller_state', '/wdm/estimates']):
+        m = store.deserialize_cdr(item.data, reader.topics[item.topic].msgtype)
+        stamp = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+        if item.topic == '/wdm/encoder':
+            stamps_enc.append(stamp)
+        elif item.topic == '/wdm/controller_state':
+            stamps_state.append(stamp)
+        else:
+            betas.append(np.array(m.beta))
+    assert sorted(stamps_state) == sorted(stamps_enc)   # steps at the recorded stamps
+    assert np.max(np.abs(betas[-1])) > 0                 # the new gains adapted
