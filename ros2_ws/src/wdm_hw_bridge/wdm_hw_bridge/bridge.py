@@ -126,10 +126,9 @@ class Bridge:
         self.pulse_us = None if phi is None else self.servo.pulse_us(phi)
         self.backend.set_output(now, self.pulse_us)
         write_errors = self.backend.stats().get('write_errors', 0)
-        if write_errors > self._write_errors:
+        if write_errors > self._write_errors:        # a burst of them is a fault (servo to safe)
+            self.sup.frame_errors(now, write_errors - self._write_errors, 'servo write errors')
             self._write_errors = write_errors
-            if self.sup.output_enabled:
-                self.sup.estop('servo write failed')
 
     # ------------------------------------------------------------- requests
     def command(self, now: float, phi: float) -> Tuple[bool, str]:

@@ -10,6 +10,7 @@ restarted (its counts, hence the zero, are not continuous).
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Dict, Optional
 
@@ -29,6 +30,7 @@ class SerialBackend(Backend):
         self.cfg = cfg
         self._safe_pulse_us = int(round(safe_pulse_us))
         self._ser: Optional[serial.Serial] = None
+        self._tx = bytearray()
         self._reader = p.FrameReader()
         self._tx_seq = p.SeqCounter()
         self._rx_seq = p.SeqTracker()
@@ -49,23 +51,39 @@ class SerialBackend(Backend):
 
     # ------------------------------------------------------------- link
     def _send(self, msg, now: Optional[float]) -> None:
+        """Queue one frame and write what the port takes now (non-blocking; never waits)."""
         if self._ser is None:
             return
-        try:
-            self._ser.write(p.encode(msg, self._tx_seq.next()))
-            if now is not None:
-                self._last_tx = now
+        self._tx += p.encode(msg, self._tx_seq.next())
+        if now is not None:
+            self._last_tx = now
+        self._flush_tx()
+
+    def _flush_tx(self) -> None:
+        if not self._tx or self._ser is None:
+            return
+        if len(self._tx) > 512:          # the board has stopped reading: drop, count
+            self._stats['write_errors'] += 1
+            self._tx.clear()
+            return
+        try:       # os.write on pyserial's O_NONBLOCK fd: pyserial's own write spins on EAGAIN
+            n = os.write(self._ser.fd, bytes(self._tx))   # and raises late timeouts under CPU load
+            del self._tx[:n]
+        except BlockingIOError:
+            pass
         except (serial.SerialException, OSError):
             self._stats['write_errors'] += 1
+            self._tx.clear()
 
     def _connect(self) -> int:
         """Open the port, configure the board, wait for STATUS; return its boot_id."""
         try:
-            ser = serial.Serial(self.cfg.serial_port, self.cfg.serial_baud, timeout=0, write_timeout=0.05)
+            ser = serial.Serial(self.cfg.serial_port, self.cfg.serial_baud, timeout=0, write_timeout=0)
         except (serial.SerialException, OSError, ValueError) as exc:
             raise BackendError(f'cannot open serial_port {self.cfg.serial_port!r}: {exc}') from exc
         ser.reset_input_buffer()
         self._ser = ser
+        self._tx.clear()
         self._reader.reset()
         self._rx_seq.reset()
         self._clock.reset()
@@ -132,6 +150,7 @@ class SerialBackend(Backend):
                 self._next_reconnect = None
             else:
                 return res
+        self._flush_tx()
         try:
             data = self._ser.read(max(self._ser.in_waiting, 1))
         except (serial.SerialException, OSError) as exc:
@@ -211,10 +230,11 @@ class SerialBackend(Backend):
     def close(self) -> None:
         if self._ser is not None:
             self._send(p.SetPulse(0, False), None)
-            try:
-                self._ser.flush()
-            except (serial.SerialException, OSError):
-                pass
+            for _ in range(20):           # give the last frames up to about 0.1 s to leave
+                if not self._tx:
+                    break
+                time.sleep(0.005)
+                self._flush_tx()
         self._drop()
         self._pulse = None
 
