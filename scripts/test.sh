@@ -15,4 +15,4 @@ set -u
 export WDM_TEST_DOMAIN_ID="${WDM_TEST_DOMAIN_ID:-$(( 100 + RANDOM % 100 ))}"
 export ROS_DOMAIN_ID="$WDM_TEST_DOMAIN_ID"
 echo "[test] ROS_DOMAIN_ID=$ROS_DOMAIN_ID"
-exec python -m pytest ros2_ws/src -p no:cacheprovider --import-mode=importlib "$@"
+exec python -m pytest -p no:cacheprovider "$@"
