@@ -91,9 +91,9 @@ def test_crc_error_burst_latches(tmp_path, cleanup):
     emu, board, bridge = serial_bridge(tmp_path, cleanup, require_zero=False, max_frame_errors=5)
     bridge.activate(time.monotonic())
     run(bridge, 0.2)
-    emu.request('corrupt', 0.02)                                  # a few bad frames: counted, no fault
+    emu.request('corrupt_next', 3)                                # a few bad frames: counted, no fault
     run(bridge, 0.4)
-    assert bridge.sup.fault is None and 0 < bridge.counters['frame_errors'] < 5
+    assert bridge.sup.fault is None and bridge.counters['frame_errors'] == 3
     emu.request('corrupt', 0.5)
     run(bridge, 0.5)
     assert bridge.sup.fault.startswith('frame errors')

@@ -6,6 +6,7 @@ Faults are requested by name, either scheduled from the command line
 
 - ``drop P``        drop a fraction P of the board's frames (serial)
 - ``corrupt P``     corrupt a fraction P of frames (serial) or of count reads (sysfs: garbage text)
+- ``corrupt_next N`` corrupt exactly the next N frames / count writes
 - ``silence D``     the board sends nothing for D s (serial; firmware hang)
 - ``disconnect D``  the device goes away for D s, then comes back (serial: the pty closes and a
                     new one appears behind the same link; sysfs: the count file disappears)
@@ -21,7 +22,7 @@ import random
 from dataclasses import dataclass, field
 from typing import List, Optional, Tuple
 
-NAMES = ('drop', 'corrupt', 'silence', 'disconnect', 'freeze', 'jump', 'reboot', 'clear')
+NAMES = ('drop', 'corrupt', 'corrupt_next', 'silence', 'disconnect', 'freeze', 'jump', 'reboot', 'clear')
 
 
 def parse_request(text: str) -> Tuple[str, float]:
@@ -51,6 +52,7 @@ class Faults:
     disconnect_until: float = -1.0
     freeze_until: Optional[float] = None     # None = not frozen; inf = until clear
     pending_jump: int = 0
+    pending_corrupt: int = 0
     pending_reboot: bool = False
     schedule: List[Tuple[float, str, float]] = field(default_factory=list)
     log: List[str] = field(default_factory=list)
@@ -66,6 +68,8 @@ class Faults:
             self.drop_rate = value
         elif name == 'corrupt':
             self.corrupt_rate = value
+        elif name == 'corrupt_next':
+            self.pending_corrupt += int(value)
         elif name == 'silence':
             self.silence_until = now + value
         elif name == 'disconnect':
@@ -102,6 +106,9 @@ class Faults:
         return self.drop_rate > 0.0 and self.rng.random() < self.drop_rate
 
     def corrupt(self) -> bool:
+        if self.pending_corrupt > 0:
+            self.pending_corrupt -= 1
+            return True
         return self.corrupt_rate > 0.0 and self.rng.random() < self.corrupt_rate
 
     def corrupt_bytes(self, frame: bytes) -> bytes:
