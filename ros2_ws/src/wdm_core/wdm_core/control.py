@@ -323,6 +323,7 @@ def with_overrides(config: ControllerConfig, **changes: Any) -> ControllerConfig
 #: :func:`settings_from_params`, so both run the same configuration.
 PARAM_DEFAULTS: dict[str, Any] = {
     'trigger': 'timer',
+    'timing_mode': 'executor',   # node only (wdm_controller.deadline_loop); the batch runner ignores it
     'rate_hz': 61.03,
     'known_terms': 'table2',
     'trajectory': 'baseline',
