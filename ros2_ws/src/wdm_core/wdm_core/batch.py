@@ -236,6 +236,55 @@ def format_summary(name: str, result: BatchResult) -> str:
     return '\n'.join(lines)
 
 
+def summarize_recording(directory: str, period: float = 16.7) -> BatchResult:
+    """Per-cycle statistics from a recorded run (state_recorder's controller_state.csv, estimates.csv).
+
+    Cycles come from the maneuver_cycle field; a cycle counts as full when it spans at least 99 % of
+    ``period`` (s).  Estimates per cycle are the last ones stamped in it.
+    """
+    state_path = os.path.join(directory, 'controller_state.csv')
+    if not os.path.isfile(state_path):
+        raise ConfigError('recording', f'no controller_state.csv in {directory!r}')
+    est: dict[int, tuple[tuple[float, ...], float]] = {}
+    est_rows = []
+    est_path = os.path.join(directory, 'estimates.csv')
+    if os.path.isfile(est_path):
+        with open(est_path, encoding='utf-8') as fh:
+            est_rows = [(int(r['stamp_ns']), tuple(float(r[f'beta{i}']) for i in range(4)), float(r['inertia_ratio']))
+                        for r in csv.DictReader(fh)]
+    by_stamp = {ns: (b, lam) for ns, b, lam in est_rows}
+    acc: dict[int, list[Any]] = {}
+    t0: Optional[int] = None
+    with open(state_path, encoding='utf-8') as fh:
+        for r in csv.DictReader(fh):
+            e = float(r['e'])
+            if e != e:      # a held safe command (no sample) carries NaN
+                continue
+            ns = int(r['stamp_ns'])
+            t0 = ns if t0 is None else t0
+            c = int(r['maneuver_cycle'])
+            a = acc.setdefault(c, [0, 0.0, 0.0, ns, ns])
+            a[0] += 1
+            a[1] += e * e
+            a[2] = max(a[2], abs(e))
+            a[4] = ns
+            if ns in by_stamp:
+                est[c] = by_stamp[ns]
+    result = BatchResult(steps=sum(a[0] for a in acc.values()))
+    for c in sorted(acc):
+        n, sq, mx, first, last = acc[c]
+        full = (last - first) * 1e-9 >= 0.99 * period - 0.05
+        beta, lam = est.get(c, ((math.nan,) * 4, math.nan))
+        result.cycles.append(CycleStats(cycle=c, t_end=(last - (t0 or 0)) * 1e-9,
+                                        rms_deg=math.degrees(math.sqrt(sq / n)) if full else math.nan,
+                                        max_deg=math.degrees(mx) if full else math.nan, rms_true_deg=math.nan,
+                                        saturated=0, updates=0, beta=beta, inertia_ratio=lam))
+    if est_rows:
+        _, b, lam = est_rows[-1]
+        result.estimates = {'beta': list(b), 'inertia_ratio': lam}
+    return result
+
+
 def _parse_sets(items: Sequence[str]) -> dict[str, Any]:
     import yaml
     out: dict[str, Any] = {}
@@ -256,11 +305,18 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument('--duration', type=float, default=None, help='seconds to run (instead of --cycles)')
     ap.add_argument('--set', action='append', default=[], help='controller parameter override key=value')
     ap.add_argument('--plant-set', action='append', default=[], help='plant parameter override key=value')
-    ap.add_argument('--sweep', action='append', default=[], help='controller key=v1,v2,... (grid over all)')
+    ap.add_argument('--sweep', action='append', default=[], help='controller key=v1,v2,... or key=v1;v2 for list values (grid over all)')
     ap.add_argument('--warm', help='estimates YAML to start from (sets estimates_file)')
     ap.add_argument('--out', help='directory for steps.csv, summary.json, estimates.yaml')
+    ap.add_argument('--summarize', metavar='DIR', help='only summarize a recorded run (state_recorder CSVs)')
     args = ap.parse_args(argv)
     try:
+        if args.summarize:
+            rec = summarize_recording(args.summarize)
+            print(format_summary(args.summarize, rec))
+            with open(os.path.join(args.summarize, 'summary.json'), 'w', encoding='utf-8') as fh:
+                json.dump(summary_dict(rec), fh, indent=1)
+            return 0
         files = experiment_files(args.experiment) if args.experiment else []
         files += [find_config(p) for p in args.params]
         if not files:
@@ -275,7 +331,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             if '=' not in item:
                 raise ConfigError('sweep', f'expected key=v1,v2,..., got {item!r}')
             key, values = item.split('=', 1)
-            grid.append([(key, _parse_sets([f'{key}={v}'])[key]) for v in values.split(',')])
+            sep = ';' if ';' in values else ','
+            grid.append([(key, _parse_sets([f'{key}={v}'])[key]) for v in values.split(sep)])
         name = args.experiment or ' + '.join(args.params)
         for combo in itertools.product(*grid) if grid else [()]:
             values = {**ctl_values, **dict(combo)}

@@ -109,7 +109,7 @@ class ControllerConfig:
     cutoff_hz: float = DEFAULT_CUTOFF_HZ   # Hz, estimator filters
     j_nom: float = 0.0                     # kg*m^2; 0 = known_terms.inertia (Table 2: 0.109)
     pd_form: str = 'inertia_scaled'        # 'inertia_scaled' (Eq. 3) | 'literal'
-    adaptation_units: str = 'rad'          # 'rad' | 'deg': units of e1 in the update laws
+    adaptation_units: str = 'deg'          # 'deg' | 'rad': units of e1 in the update laws (reading (b))
     update_sign: str = 'lyapunov'          # 'lyapunov' | 'paper' (the printed signs)
     saturation_policy: str = 'skip'        # 'skip': no update on a clipped step | 'update'
     inertia_regressor: str = 'measured'    # 'measured': theta_ddot estimate (paper) | 'desired': theta_d_ddot
@@ -117,6 +117,7 @@ class ControllerConfig:
     phi_max: float = math.radians(45.0)    # rad
     adapt: bool = True
     beta0: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)   # N*m
+    gain_weights: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)  # per-basis multipliers of g1
     inertia_ratio0: float = 1.0
     projection: bool = False
     inertia_ratio_min: float = 0.3
@@ -148,6 +149,8 @@ class ControllerConfig:
             raise ConfigError('phi_max', f'must exceed phi_min ({self.phi_min} rad), got {self.phi_max}')
         if len(self.beta0) != N_BETA or not all(math.isfinite(b) for b in self.beta0):
             raise ConfigError('beta0', f'must be {N_BETA} finite numbers (N*m), got {self.beta0!r}')
+        if len(self.gain_weights) != N_BETA or not all(math.isfinite(w) and w > 0 for w in self.gain_weights):
+            raise ConfigError('gain_weights', f'must be {N_BETA} positive numbers, got {self.gain_weights!r}')
         if self.inertia_ratio0 <= 0.0:
             raise ConfigError('inertia_ratio0', f'must be > 0, got {self.inertia_ratio0}')
         if not 0.0 < self.inertia_ratio_min < self.inertia_ratio_max:
@@ -301,7 +304,7 @@ class AdaptiveController:
         e1a = math.degrees(e1) if cfg.adaptation_units == 'deg' else e1
         sign = 1.0 if cfg.update_sign == 'lyapunov' else -1.0
         t = cfg.period
-        self.beta = [b - sign * t * cfg.g1 * fi * e1a for b, fi in zip(self.beta, f)]
+        self.beta = [b - sign * t * cfg.g1 * w * fi * e1a for b, w, fi in zip(self.beta, cfg.gain_weights, f)]
         self.inertia_ratio += sign * t * cfg.g2 * theta_ddot * e1a / inertia
         if cfg.projection:
             self.beta = [min(max(b, -cfg.beta_bound), cfg.beta_bound) for b in self.beta]
@@ -336,7 +339,7 @@ PARAM_DEFAULTS: dict[str, Any] = {
     'cutoff_hz': DEFAULT_CUTOFF_HZ,
     'j_nom': 0.0,
     'pd_form': 'inertia_scaled',
-    'adaptation_units': 'rad',
+    'adaptation_units': 'deg',
     'update_sign': 'lyapunov',
     'saturation_policy': 'skip',
     'inertia_regressor': 'measured',
@@ -344,6 +347,7 @@ PARAM_DEFAULTS: dict[str, Any] = {
     'phi_max_deg': 45.0,
     'adapt': True,
     'beta0': [0.0, 0.0, 0.0, 0.0],
+    'gain_weights': [1.0, 1.0, 1.0, 1.0],
     'inertia_ratio0': 1.0,
     'projection': False,
     'inertia_ratio_min': 0.3,
@@ -401,6 +405,10 @@ def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
     except (TypeError, ValueError):
         raise ConfigError('beta0', f"must be {N_BETA} numbers (N*m), got {v['beta0']!r}") from None
     try:
+        gain_weights = tuple(float(w) for w in v['gain_weights'])
+    except (TypeError, ValueError):
+        raise ConfigError('gain_weights', f"must be {N_BETA} numbers, got {v['gain_weights']!r}") from None
+    try:
         config = ControllerConfig(
             kp=float(v['kp']), kd=float(v['kd']), ke=float(v['ke']), g1=float(v['g1']), g2=float(v['g2']),
             deadband=math.radians(float(v['deadband_deg'])), period=1.0 / float(v['rate_hz']),
@@ -408,7 +416,7 @@ def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
             adaptation_units=str(v['adaptation_units']), update_sign=str(v['update_sign']),
             saturation_policy=str(v['saturation_policy']), inertia_regressor=str(v['inertia_regressor']),
             phi_min=math.radians(float(v['phi_min_deg'])), phi_max=math.radians(float(v['phi_max_deg'])),
-            adapt=bool(v['adapt']), beta0=beta0,  # type: ignore[arg-type]
+            adapt=bool(v['adapt']), beta0=beta0, gain_weights=gain_weights,  # type: ignore[arg-type]
             inertia_ratio0=float(v['inertia_ratio0']), projection=bool(v['projection']),
             inertia_ratio_min=float(v['inertia_ratio_min']), inertia_ratio_max=float(v['inertia_ratio_max']),
             beta_bound=float(v['beta_bound']))

@@ -1,0 +1,36 @@
+# adaptive_controller parameters (defaults; docs/controller.md explains each choice).
+# Start: scripts/run_node.sh wdm_controller adaptive_controller --ros-args --params-file <this file>
+# The experiment files (delta_adaptive.yaml, ...) are layered on top of this one, for the ROS nodes
+# and for the batch runner (wdm_batch) alike.
+adaptive_controller:
+  ros__parameters:
+    trigger: timer              # timer: 61.03 Hz, newest sample | sample: one step per sample (lockstep)
+    timing_mode: executor       # timer trigger: executor (rclpy timer) | thread (own thread, absolute deadlines)
+    rate_hz: 61.03              # the paper's T = 0.0164 s
+    known_terms: table2         # the controller's known terms (Table 2)
+    trajectory: baseline        # baseline | high_rate | large_high_rate
+    kp: 180.0                   # 1/s^2: xi = J_bar (theta_d_ddot + kd e_dot + kp e) - ...
+    kd: 8.0                     # 1/s
+    ke: 8.0                     # 1/s, e1 = e_dot + ke e
+    g1: 0.08                    # beta adaptation gain (paper: 0.08 with g2 = 0)
+    g2: 0.0                     # inertia-ratio adaptation gain (paper: 0.001 with g1 = 0.008)
+    deadband_deg: 1.4           # no update while |e| < 1.4 deg
+    cutoff_hz: 14.3             # estimator filter cutoff
+    j_nom: 0.0                  # kg m^2; 0 = Table 2's 0.109
+    pd_form: inertia_scaled     # inertia_scaled (Eq. 3) | literal (as printed)
+    adaptation_units: deg       # e1 in deg/s in the update laws (reading (b))
+    update_sign: lyapunov       # lyapunov | paper
+    saturation_policy: skip     # skip: no update on a saturated step
+    inertia_regressor: measured # measured: theta_ddot estimate (paper) | desired: theta_d_ddot
+    phi_min_deg: -45.0          # servo travel (wdm_plant_sim default)
+    phi_max_deg: 45.0
+    adapt: true
+    beta0: [0.0, 0.0, 0.0, 0.0] # N m, cold start
+    inertia_ratio0: 1.0
+    projection: false           # beyond the paper, off by default
+    inertia_ratio_min: 0.3
+    inertia_ratio_max: 3.0
+    beta_bound: 5.0             # N m
+    estimates_file: ''          # warm start file (loaded at start if it exists); default save path
+    safe_phi_deg: 0.0           # held while the encoder is stale (timer trigger)
+    stale_periods: 3.0

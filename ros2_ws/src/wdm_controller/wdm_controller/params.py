@@ -1,0 +1,48 @@
+"""Parameter declarations of the adaptive_controller node (defaults from wdm_core.control.PARAM_DEFAULTS)."""
+from wdm_core.control import PARAM_DEFAULTS as D
+from wdm_ros.params import ParamSpec
+
+SPECS = [
+    ParamSpec('trigger', D['trigger'], "'timer': 61.03 Hz timer using the newest encoder sample (real time); "
+              "'sample': one step per received encoder sample at its stamp (lockstep, use_sim_time true)"),
+    ParamSpec('timing_mode', D['timing_mode'], "Timer trigger only: 'executor' = an rclpy timer on the executor; "
+              "'thread' = a dedicated thread sleeping to absolute deadlines that steps and publishes "
+              "(as ros2_control's controller manager; docs/benchmarks.md compares both)"),
+    ParamSpec('rate_hz', D['rate_hz'], 'Control rate, Hz (the paper: 61.03); also the period T of the '
+              'estimator and the Euler updates', 1.0, 2000.0),
+    ParamSpec('known_terms', D['known_terms'], "Known-terms parameter file (name in wdm_core/data or a path); "
+              "'table2' = the paper's Table 2"),
+    ParamSpec('trajectory', D['trajectory'], "Maneuver preset: 'baseline', 'high_rate', 'large_high_rate'"),
+    ParamSpec('kp', D['kp'], 'Proportional gain of the error dynamics, 1/s^2 (times J_bar in pd_form '
+              'inertia_scaled; N*m/rad in literal)', 0.0, 1e5),
+    ParamSpec('kd', D['kd'], 'Derivative gain, 1/s (inertia_scaled) or N*m*s/rad (literal)', 0.0, 1e4),
+    ParamSpec('ke', D['ke'], 'Error filter parameter of e1 = e_dot + ke e, 1/s (SPR needs kd >= ke)', 0.0, 1e4),
+    ParamSpec('g1', D['g1'], 'Adaptation gain of beta (0 = no beta adaptation)', 0.0, 1e3),
+    ParamSpec('g2', D['g2'], 'Adaptation gain of the inertia ratio (0 = inertia known)', 0.0, 1e3),
+    ParamSpec('deadband_deg', D['deadband_deg'], 'No update while |e| is below this, deg', 0.0, 45.0),
+    ParamSpec('cutoff_hz', D['cutoff_hz'], 'Estimator filter cutoff omega_c, Hz', 0.01, 1000.0),
+    ParamSpec('j_nom', D['j_nom'], 'Nominal inertia J_nom, kg*m^2 (0 = from known_terms)', 0.0, 100.0),
+    ParamSpec('pd_form', D['pd_form'], "'inertia_scaled': xi = J_bar (theta_d_ddot + kd e_dot + kp e) - ... "
+              "(Eq. 3); 'literal': xi = J_bar theta_d_ddot + kp e + kd e_dot - ... (as printed)"),
+    ParamSpec('adaptation_units', D['adaptation_units'], "Units of e1 in the update laws: 'rad' or 'deg'"),
+    ParamSpec('update_sign', D['update_sign'], "'lyapunov' (stable for e = theta_d - theta) or 'paper' "
+              "(the printed signs; diverges, kept for comparison)"),
+    ParamSpec('saturation_policy', D['saturation_policy'], "'skip': no update on a step whose phi was clipped; "
+              "'update': update anyway"),
+    ParamSpec('phi_min_deg', D['phi_min_deg'], 'Lower servo travel limit for the command, deg', -90.0, 90.0),
+    ParamSpec('phi_max_deg', D['phi_max_deg'], 'Upper servo travel limit for the command, deg', -90.0, 90.0),
+    ParamSpec('adapt', D['adapt'], 'Adaptation enabled at start (service ~/set_adaptation toggles it)',
+              read_only=False),
+    ParamSpec('beta0', D['beta0'], 'Initial beta estimates, 4 values, N*m (cold start)'),
+    ParamSpec('inertia_ratio0', D['inertia_ratio0'], 'Initial inertia ratio Lambda = J_bar/J_nom', 1e-3, 100.0),
+    ParamSpec('projection', D['projection'], 'Parameter projection (beyond the paper): clip Lambda and beta'),
+    ParamSpec('inertia_ratio_min', D['inertia_ratio_min'], 'Projection: lower bound of Lambda', 1e-3, 100.0),
+    ParamSpec('inertia_ratio_max', D['inertia_ratio_max'], 'Projection: upper bound of Lambda', 1e-3, 100.0),
+    ParamSpec('beta_bound', D['beta_bound'], 'Projection: |beta_i| bound, N*m', 1e-6, 1e3),
+    ParamSpec('estimates_file', D['estimates_file'], 'Warm start: load estimates from this YAML at start if it '
+              'exists; default path of ~/save_estimates'),
+    ParamSpec('safe_phi_deg', D['safe_phi_deg'], 'Wing command held while no encoder sample is fresh, deg',
+              -90.0, 90.0),
+    ParamSpec('stale_periods', D['stale_periods'], 'A sample older than this many periods is stale '
+              '(timer trigger): hold safe_phi_deg', 0.5, 1000.0),
+]

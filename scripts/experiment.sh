@@ -1,0 +1,147 @@
+#!/usr/bin/env bash
+# Run one of the paper's experiments with the real nodes (plant simulator + adaptive controller):
+#
+#   scripts/experiment.sh NAME [--cycles N] [--realtime] [--out DIR] [--warm ESTIMATES.yaml]
+#                         [--hardware emulated-serial|emulated-sysfs]
+#
+# NAME: delta_nonadaptive | delta_adaptive | delta_high_rate | delta_large_high_rate |
+#       f18_no_inertia | f18_adaptive | open_loop_excitation
+# Lockstep (sim time, faster than real time, deterministic) unless --realtime.  Results go to
+# DIR/<name>_<UTC timestamp>/ (DIR default: bags/): bag/ (wdm_bags record, when installed),
+# csv/ (controller_state.csv, estimates.csv, wing_cmd.csv), estimates.yaml (the final estimates: pass
+# it to --warm for a warm start), summary.json, logs/.  Prints the per-cycle summary.
+# Uses ROS_DOMAIN_ID from the environment (a random one in 100..200 if unset).
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 64; }
+[ $# -ge 1 ] || usage
+NAME="$1"; shift
+CYCLES=8; REALTIME=0; OUTBASE="$ROOT/bags"; WARM=""; HARDWARE=""
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --cycles) CYCLES="$2"; shift 2 ;;
+        --realtime) REALTIME=1; shift ;;
+        --out) OUTBASE="$2"; shift 2 ;;
+        --warm) WARM="$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"; shift 2 ;;
+        --hardware) HARDWARE="$2"; shift 2 ;;
+        -h|--help) usage ;;
+        *) echo "experiment.sh: unknown option '$1'" >&2; usage ;;
+    esac
+done
+case "$NAME" in
+    delta_nonadaptive|delta_adaptive|delta_high_rate|delta_large_high_rate|f18_no_inertia|f18_adaptive|open_loop_excitation) ;;
+    *) echo "experiment.sh: unknown experiment '$NAME'" >&2; usage ;;
+esac
+set +u
+# shellcheck disable=SC1091
+source "$ROOT/scripts/env.sh"
+set -u
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( 100 + RANDOM % 100 ))}"
+CFG="$ROOT/ros2_ws/install/wdm_controller/share/wdm_controller/config"
+PCFG="$ROOT/ros2_ws/install/wdm_plant_sim/share/wdm_plant_sim/config"
+for f in "$CFG/$NAME.yaml" "$CFG/adaptive_controller.yaml" "$PCFG/plant_sim.yaml"; do
+    [ -f "$f" ] || { echo "experiment.sh: missing $f; build first: bash scripts/setup.sh" >&2; exit 1; }
+done
+DURATION=$(python3 -c "print(round(float('$CYCLES') * 16.7, 6))")
+RUN="$OUTBASE/${NAME}_$(date -u +%Y%m%d-%H%M%S)"
+mkdir -p "$RUN/logs"
+PIDS=()
+cleanup() {  # SIGTERM (background jobs of a script ignore SIGINT), SIGKILL after 10 s
+    for pid in "${PIDS[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
+    for pid in "${PIDS[@]}"; do
+        for _ in $(seq 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+        kill -KILL "$pid" 2>/dev/null || true
+        wait "$pid" 2>/dev/null || true
+    done
+}
+trap cleanup EXIT
+start() {  # start LOGNAME PKG EXE ARGS...: a node in the background, its pid remembered
+    local log="$1"; shift
+    "$ROOT/scripts/run_node.sh" "$@" >"$RUN/logs/$log.log" 2>&1 &
+    PIDS+=($!)
+}
+
+PLANT_ARGS=(--ros-args --params-file "$PCFG/plant_sim.yaml" --params-file "$CFG/$NAME.yaml"
+            -p "max_sim_time_s:=$DURATION")
+CTL_ARGS=(--ros-args --params-file "$CFG/adaptive_controller.yaml" --params-file "$CFG/$NAME.yaml")
+if [ "$REALTIME" = 1 ]; then
+    PLANT_ARGS+=(-p lockstep:=false)
+    CTL_ARGS+=(-p trigger:=timer -p use_sim_time:=false)
+fi
+[ -n "$WARM" ] && CTL_ARGS+=(-p "estimates_file:=$WARM")
+echo "[experiment] $NAME: $CYCLES cycles ($DURATION s sim time), $([ $REALTIME = 1 ] && echo 'real time' || echo lockstep), ROS_DOMAIN_ID=$ROS_DOMAIN_ID -> $RUN"
+
+# ---- recording: the bags dev's recorder when installed, and our CSV recorder (used for the summary)
+REC="$ROOT/ros2_ws/install/wdm_bags/lib/wdm_bags/record"
+if [ -x "$REC" ]; then
+    start record wdm_bags record -o "$RUN/bag" --all --experiment "$NAME" \
+        --params-file "$CFG/$NAME.yaml" --params-file "$CFG/adaptive_controller.yaml"
+else
+    echo "[experiment] wdm_bags record not installed: CSV only"
+fi
+start state_recorder wdm_controller state_recorder --ros-args -p "out_dir:=$RUN/csv"
+
+# ---- hardware: HERE the emulated rig replaces plant_sim (hw dev's bridge + emulator) -------------
+if [ -n "$HARDWARE" ]; then
+    case "$HARDWARE" in
+        emulated-serial|emulated-sysfs) ;;
+        *) echo "experiment.sh: --hardware must be emulated-serial or emulated-sysfs" >&2; exit 64 ;;
+    esac
+    HWLIB="$ROOT/ros2_ws/install/wdm_hw_bridge/lib/wdm_hw_bridge"
+    if [ ! -x "$HWLIB/hw_bridge" ] || [ ! -x "$HWLIB/emulator" ]; then
+        echo "experiment.sh: --hardware $HARDWARE needs wdm_hw_bridge's hw_bridge and emulator (not installed)" >&2
+        exit 1
+    fi
+    echo "experiment.sh: --hardware $HARDWARE is not wired yet (hw_bridge/emulator arguments to be agreed" \
+         "with the hw dev; the emulated board runs in real time, so it needs --realtime)" >&2
+    exit 1
+fi
+
+# ---- the experiment ------------------------------------------------------------------------------
+if [ "$NAME" = open_loop_excitation ]; then
+    EXC="$ROOT/ros2_ws/install/wdm_bags/lib/wdm_bags/excitation"
+    [ -x "$EXC" ] || { echo "experiment.sh: open_loop_excitation needs wdm_bags' excitation executable (not installed)" >&2; exit 1; }
+    EXC_ARGS=(--ros-args --params-file "$CFG/$NAME.yaml" -p "duration_s:=$DURATION")
+    if [ "$REALTIME" = 1 ]; then EXC_ARGS+=(-p trigger:=timer); else EXC_ARGS+=(-p trigger:=sample -p use_sim_time:=true); fi
+    start excitation wdm_bags excitation "${EXC_ARGS[@]}"
+else
+    start controller wdm_controller adaptive_controller "${CTL_ARGS[@]}"
+fi
+sleep 2   # discovery before the plant's first sample
+T0=$(date +%s.%N)
+set +e
+"$ROOT/scripts/run_node.sh" wdm_plant_sim plant_sim "${PLANT_ARGS[@]}" >"$RUN/logs/plant_sim.log" 2>&1
+RC=$?
+set -e
+WALL=$(python3 -c "import time; print(round(time.time() - $T0, 1))")
+sleep 1   # let the recorders take the last messages
+cleanup
+PIDS=()
+trap - EXIT
+if [ $RC -ne 0 ]; then
+    echo "experiment.sh: plant_sim exited with $RC (see $RUN/logs/plant_sim.log):" >&2
+    tail -n 5 "$RUN/logs/plant_sim.log" >&2
+    exit $RC
+fi
+echo "[experiment] run finished in $WALL s wall for $DURATION s sim time"
+if [ "$NAME" != open_loop_excitation ]; then
+    for log in controller; do
+        if grep -q "refusing to start" "$RUN/logs/$log.log"; then cat "$RUN/logs/$log.log" >&2; exit 2; fi
+    done
+    python3 - "$RUN" <<'EOF'
+import csv, sys
+from wdm_core.control import save_estimates_yaml
+run = sys.argv[1]
+rows = list(csv.DictReader(open(f'{run}/csv/estimates.csv')))
+if rows:
+    r = rows[-1]
+    save_estimates_yaml(f'{run}/estimates.yaml', {'beta': [float(r[f'beta{i}']) for i in range(4)],
+                        'inertia_ratio': float(r['inertia_ratio']), 'inertia': float(r['inertia']),
+                        'j_nom': float(r['inertia']) / float(r['inertia_ratio'])}, t=int(r['stamp_ns']) * 1e-9)
+EOF
+    python3 -m wdm_core.batch --summarize "$RUN/csv" | tee "$RUN/summary.txt"
+    mv "$RUN/csv/summary.json" "$RUN/summary.json"
+else
+    echo "[experiment] open-loop excitation recorded; wing_cmd rows: $(($(wc -l < "$RUN/csv/wing_cmd.csv") - 1))"
+fi
+echo "[experiment] results in $RUN"
