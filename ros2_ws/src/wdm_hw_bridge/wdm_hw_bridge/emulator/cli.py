@@ -4,8 +4,10 @@
     emulator --mode sysfs  [--root DIR] ...
 
 Prints the serial port (a symlink under the root) or the sysfs root it created, the
-virtual inclinometer file (the true pitch angle in degrees, for ``set_zero``) and the
-control file (write a fault request such as ``freeze 1.5`` into it; see ``faults.py``).
+virtual inclinometer file (the true pitch angle in degrees, for ``set_zero``), the
+control file (write a fault request such as ``freeze 1.5`` into it; see ``faults.py``) and
+the state file (JSON, 20 Hz: the pulse the servo gets, its last changes, the rig's angles);
+the same in ``<root>/emulator.json``.
 Runs until SIGINT/SIGTERM or ``--duration``.
 """
 
