@@ -375,7 +375,10 @@ class ControllerSettings:
     def make_controller(self) -> 'AdaptiveController':
         """A fresh AdaptiveController (known terms loaded, trajectory preset built, warm start applied)."""
         from wdm_core.params import load_plant_params
-        known = load_plant_params(self.known_terms)
+        try:
+            known = load_plant_params(self.known_terms)
+        except ConfigError as exc:
+            raise ConfigError('known_terms', f'{self.known_terms!r}: {exc.message}') from None
         controller = AdaptiveController(self.config, known, Trajectory.preset(self.trajectory))
         if self.estimates_file:
             import os

@@ -1,0 +1,126 @@
+"""The adaptive_controller node as a process: refuses bad configs, holds a safe command without samples,
+services (disable adaptation, reset, save to YAML), warm start from the saved file, estimates topics."""
+import math
+import os
+import random
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[4]
+CTL_EXE = ROOT / 'ros2_ws' / 'install' / 'wdm_controller' / 'lib' / 'wdm_controller' / 'adaptive_controller'
+CFG = ROOT / 'ros2_ws' / 'src' / 'wdm_controller' / 'config' / 'adaptive_controller.yaml'
+
+pytestmark = pytest.mark.skipif(not CTL_EXE.exists(), reason='build wdm_controller first (scripts/setup.sh)')
+
+
+def _env():
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = os.environ.get('WDM_TEST_DOMAIN_ID') or str(random.randint(100, 200))
+    return env
+
+
+@pytest.mark.parametrize('override,param', [('kd:=6.0', 'kd'), ('trigger:=often', 'trigger'),
+                                            ('known_terms:=no_such_table', 'known_terms'),
+                                            ('trajectory:=loop', 'trajectory')])
+def test_invalid_config_refuses_to_start_naming_the_parameter(override, param):
+    proc = subprocess.run([str(CTL_EXE), '--ros-args', '--params-file', str(CFG), '-p', override], env=_env(),
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2, proc.stderr
+    assert f"'{param}" in proc.stderr
+
+
+@pytest.fixture()
+def ros_node():
+    import rclpy
+    env = _env()
+    os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']
+    rclpy.init()
+    node = rclpy.create_node('test_controller_node')
+    yield node, env
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def _spin_until(node, cond, timeout):
+    import rclpy
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not cond():
+        rclpy.spin_once(node, timeout_sec=0.05)
+    return cond()
+
+
+def _call(node, client, request, timeout=10.0):
+    import rclpy
+    assert client.wait_for_service(timeout_sec=timeout)
+    fut = client.call_async(request)
+    rclpy.spin_until_future_complete(node, fut, timeout_sec=timeout)
+    assert fut.done()
+    return fut.result()
+
+
+def test_stale_hold_services_and_warm_start(ros_node, tmp_path):
+    from std_msgs.msg import Float64MultiArray
+    from std_srvs.srv import SetBool, Trigger
+    from wdm_msgs.msg import EncoderReading, ParameterEstimates, WingCommand
+    from wdm_msgs.srv import SaveEstimates
+    from wdm_ros import topics
+    node, env = ros_node
+    est_file = tmp_path / 'est.yaml'
+    est_file.write_text('beta: [0.1, 0.2, 0.3, 0.4]\ninertia_ratio: 1.25\n')
+    proc = subprocess.Popen([str(CTL_EXE), '--ros-args', '--params-file', str(CFG), '-p', 'safe_phi_deg:=3.0',
+                             '-p', f'estimates_file:={est_file}'], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        cmds, arrays, ests = [], [], []
+        node.create_subscription(WingCommand, topics.WING_CMD, cmds.append, topics.rig_qos())
+        node.create_subscription(Float64MultiArray, topics.ESTIMATES_ARRAY, arrays.append, topics.estimates_qos())
+        node.create_subscription(ParameterEstimates, topics.ESTIMATES, ests.append, topics.estimates_qos())
+        # no encoder at all: the safe command, flagged
+        assert _spin_until(node, lambda: len(cmds) >= 10 and arrays, 20.0)
+        assert all(c.phi == pytest.approx(math.radians(3.0)) for c in cmds[-5:])
+        labels = arrays[-1].layout.dim[0].label.split(',')
+        last = dict(zip(labels, arrays[-1].data))
+        assert last['holding_safe'] == 1.0 and math.isinf(last['sample_age'])
+        # warm start: the estimates from the file
+        assert ests[-1].beta.tolist() == pytest.approx([0.1, 0.2, 0.3, 0.4])
+        assert ests[-1].inertia_ratio == pytest.approx(1.25)
+        # fresh samples: control resumes (phi no longer the safe value), flag cleared
+        pub = node.create_publisher(EncoderReading, topics.ENCODER, topics.rig_qos())
+
+        def feed():
+            msg = EncoderReading(angle=math.radians(10.0), counts=57, counts_per_rev=2048)
+            msg.header.stamp = node.get_clock().now().to_msg()
+            pub.publish(msg)
+        n0 = len(cmds)
+        end = time.monotonic() + 3.0
+        while time.monotonic() < end:
+            feed()
+            _spin_until(node, lambda: False, 0.016)
+        assert len(cmds) > n0 + 20
+        assert cmds[-1].phi != pytest.approx(math.radians(3.0))
+        assert dict(zip(labels, arrays[-1].data))['holding_safe'] == 0.0
+        # services
+        r = _call(node, node.create_client(SetBool, '/adaptive_controller/set_adaptation'), SetBool.Request(data=False))
+        assert r.success
+        assert _spin_until(node, lambda: not ests[-1].adapting, 5.0)
+        r = _call(node, node.create_client(Trigger, '/adaptive_controller/reset_estimates'), Trigger.Request())
+        assert r.success
+        assert _spin_until(node, lambda: list(ests[-1].beta) == [0.0] * 4 and ests[-1].inertia_ratio == 1.0, 5.0)
+        out = tmp_path / 'saved.yaml'
+        r = _call(node, node.create_client(SaveEstimates, '/adaptive_controller/save_estimates'),
+                  SaveEstimates.Request(path=str(out)))
+        assert r.success and r.path == str(out)
+        saved = yaml.safe_load(out.read_text())
+        assert saved['beta'] == [0.0] * 4 and saved['inertia_ratio'] == 1.0
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
