@@ -1,0 +1,56 @@
+"""Batch runner (the real Plant + the controller, no DDS): adaptation lowers the error over cycles, and
+the two open points of the paper settle as docs/controller.md says (short runs)."""
+import math
+
+import pytest
+
+from wdm_core import batch
+
+
+def _values(name, **ctl):
+    files = batch.experiment_files(name)
+    return batch.merged_params(files, 'plant_sim'), batch.merged_params(files, 'adaptive_controller', ctl)
+
+
+def _rms(name, cycles=3, **ctl):
+    plant, values = _values(name, **ctl)
+    res = batch.run(plant, values, cycles=cycles, keep_rows=False)
+    return [c.rms_deg for c in res.cycles if not math.isnan(c.rms_deg)], res
+
+
+def test_adaptation_lowers_tracking_error_over_cycles():
+    rms, res = _rms('delta_adaptive', cycles=4)
+    assert rms[1] < rms[0] and rms[2] < rms[1] and rms[3] < rms[2], rms
+    assert rms[3] < 0.8 * rms[0], rms
+    assert any(b != 0.0 for b in res.estimates['beta'])
+
+
+def test_without_adaptation_offset_and_amplitude_error_stay():
+    rms, res = _rms('delta_nonadaptive', cycles=2)
+    assert rms[0] > 1.0 and rms[1] == pytest.approx(rms[0], rel=0.02), rms
+    assert res.estimates['beta'] == [0.0] * 4
+
+
+def test_printed_update_signs_drive_the_error_up():
+    rms, _ = _rms('delta_adaptive', cycles=4, update_sign='paper')
+    assert rms[3] > rms[0], rms
+
+
+def test_literal_pd_form_is_worse_than_inertia_scaled():
+    literal, _ = _rms('delta_nonadaptive', cycles=1, pd_form='literal')
+    scaled, _ = _rms('delta_nonadaptive', cycles=1)
+    assert not literal or literal[0] > 3.0 * scaled[0], (literal, scaled)
+
+
+def test_deterministic():
+    plant, values = _values('delta_adaptive')
+    a = batch.run(plant, values, duration=5.0)
+    b = batch.run(plant, values, duration=5.0)
+    assert a.rows == b.rows and len(a.rows) == int(5.0 * 61.03) + 1
+
+
+def test_cli_writes_results(tmp_path, capsys):
+    assert batch.main(['--experiment', 'delta_adaptive', '--duration', '3', '--out', str(tmp_path)]) == 0
+    assert (tmp_path / 'steps.csv').is_file() and (tmp_path / 'summary.json').is_file()
+    assert 'steady-state rms' in capsys.readouterr().out
+    assert batch.main(['--experiment', 'nope']) == 2
