@@ -73,7 +73,10 @@ if [ "$MODE" = serial ]; then
 else
     DEV=(-p "backend:=sysfs" -p "sysfs_root:=$ROOT")
 fi
-hw_bridge --ros-args --params-file "$PARAMS" "${DEV[@]}" ${BRIDGE_ARGS[@]+"${BRIDGE_ARGS[@]}"} \
+# encoder_stale_s 0.3 (rig default 0.1): the emulator is a Python process on a shared machine and can
+# stall for more than 0.1 s when other processes start; the bridge would latch a stale-data fault.
+hw_bridge --ros-args --params-file "$PARAMS" "${DEV[@]}" -p encoder_stale_s:=0.3 \
+    ${BRIDGE_ARGS[@]+"${BRIDGE_ARGS[@]}"} \
     > "$ROOT/bridge.log" 2>&1 &
 BRIDGE_PID=$!
 echo "$BRIDGE_PID $EMU_PID" > "$ROOT/pids"

@@ -23,7 +23,13 @@ def cleanup():
         item.stop() if hasattr(item, 'stop') else item.close()
 
 
+# The emulator is Python on a shared 2-core machine: a process start elsewhere can stall it for
+# more than the rig's 0.1 s stale limit, so these tests allow 0.3 s.
+STALE = {'encoder_stale_s': 0.3}
+
+
 def serial_bridge(tmp_path, cleanup, rig_kw=None, board_kw=None, **params):
+    params = dict(STALE, **params)
     link = str(tmp_path / 'ttyWDM0')
     board = SerialBoard(make_rig(**(rig_kw or {})), SERVO, link, faults(), **(board_kw or {}))
     emu = EmulatorThread(board)
@@ -81,8 +87,8 @@ def test_jump_fault_and_stale_fault(tmp_path, cleanup):
     assert diag['hw_bridge: encoder'].level == ERROR and 'jump' in diag['hw_bridge: encoder'].message
     assert bridge.reset(time.monotonic())[0]
     assert run(bridge, 0.2)
-    emu.request('silence', 0.3)                                   # the board hangs
-    run(bridge, 0.25, phi=-10 * DEG)
+    emu.request('silence', 0.8)                                   # the board hangs
+    run(bridge, 0.6, phi=-10 * DEG)
     assert bridge.sup.fault.startswith('stale data')
     assert bridge.pulse_us == pytest.approx(1500.0)
 
@@ -104,7 +110,7 @@ def test_sysfs_wing_encoder(tmp_path, cleanup):
     tree = SysfsTree(rig, SERVO, str(tmp_path), faults(), wing_count='count1')
     emu = EmulatorThread(tree)
     bridge = Bridge(config_from_params({'backend': 'sysfs', 'sysfs_root': str(tmp_path),
-                                        'wing_counter_count': 'count1', 'require_zero': False}))
+                                        'wing_counter_count': 'count1', 'require_zero': False, **STALE}))
     cleanup += [emu, bridge]
     bridge.open(time.monotonic())
     assert bridge.backend.has_wing

@@ -67,7 +67,7 @@ def test_closed_loop_through_the_bridge_tracks_the_maneuver(tmp_path):
                                                                     'delta_wing', '--theta0-deg', '15.0'])
         procs.append(emu)
         procs.append(subprocess.Popen([executable('hw_bridge'), '--ros-args', '-p',
-                                       f'serial_port:={info["serial_port"]}'],
+                                       f'serial_port:={info["serial_port"]}', '-p', 'encoder_stale_s:=0.3'],
                                       env=env, stdout=open(tmp_path / 'bridge.log', 'w'), stderr=subprocess.STDOUT))
         procs.append(subprocess.Popen([CONTROLLER, '--ros-args', '--params-file', CONFIGS[1], '--params-file',
                                        CONFIGS[2], '-p', 'trigger:=timer', '-p', 'use_sim_time:=false'],

@@ -113,7 +113,9 @@ def rig(tmp_path, ros):
         dev = ['-p', f'serial_port:={info["serial_port"]}'] if mode == 'serial' else \
             ['-p', 'backend:=sysfs', '-p', f'sysfs_root:={info["sysfs_root"]}']
         log = open(tmp_path / 'bridge.log', 'w')
-        bridge = subprocess.Popen([executable('hw_bridge'), '--ros-args', *dev, *params],
+        # 0.3 s stale limit: the Python emulator can stall > 0.1 s when processes start on this machine
+        bridge = subprocess.Popen([executable('hw_bridge'), '--ros-args', *dev, '-p', 'encoder_stale_s:=0.3',
+                                   *params],
                                   stdout=log, stderr=subprocess.STDOUT, env=env)
         procs.append(bridge)
         return info, bridge
@@ -187,8 +189,14 @@ def test_lifecycle_watchdog_estop_and_release(rig):
     probe.enc.clear()
     probe.spin(0.3)
     assert probe.enc == [] and probe.state() == 'unconfigured'
-    assert probe.transition(Transition.TRANSITION_UNCONFIGURED_SHUTDOWN)
+    # configure again (the port reopens), then shut down from inactive
+    assert probe.transition(Transition.TRANSITION_CONFIGURE)
+    assert probe.until(lambda: len(probe.enc) > 20, 5.0)
+    assert probe.transition(Transition.TRANSITION_INACTIVE_SHUTDOWN)
     assert probe.state() == 'finalized'
+    probe.enc.clear()
+    probe.spin(0.3)
+    assert probe.enc == []
     assert stop(bridge) == 0
 
 

@@ -143,12 +143,12 @@ class HwBridge(LifecycleNode):
                 wing = WingAngle(phi=r.phi)
                 wing.header.stamp, wing.header.frame_id = stamp, 'wing_axle'
                 self.wing_pub.publish(wing)
-        fault = self.bridge.sup.fault or self.bridge.sup.estop_reason
+        fault = self.bridge.sup.fault
         if fault != self._last_fault:
             if fault:
-                self.get_logger().error(f'servo safe, encoder not published: {fault}')
+                self.get_logger().error(f'encoder fault, servo safe, encoder not published: {fault}')
             else:
-                self.get_logger().info('fault / e-stop cleared')
+                self.get_logger().info('encoder fault cleared')
             self._last_fault = fault
 
     def _on_cmd(self, msg: WingCommand) -> None:
