@@ -1,4 +1,4 @@
-# Experiment f18_adaptive (Fig. 15: F-18, beta and inertia adapting (g1 = 0.008, g2 = 0.001)).
+# Experiment f18_adaptive (Fig. 15: F-18, beta and inertia adapting (g1 = 0.008, g2 = 0.001)), on the high-rate maneuver.
 # Layered on plant_sim.yaml and adaptive_controller.yaml and passed to both nodes by scripts/experiment.sh
 # (and read the same way by wdm_batch --experiment f18_adaptive).
 # Plant: the Table 1 rig with the paper's 50 % damping increase and the tunnel at 18.4 m/s
@@ -14,7 +14,7 @@ adaptive_controller:
   ros__parameters:
     trigger: sample
     use_sim_time: true
-    trajectory: baseline
+    trajectory: high_rate       # inertia matters only where accelerations are large (docs/controller.md)
     adapt: true
     g1: 0.008
     g2: 0.001
