@@ -193,3 +193,32 @@ def test_invalid_settings_name_the_parameter(values, param):
     with pytest.raises(ConfigError) as info:
         settings_from_params(values)
     assert info.value.param == param
+
+
+def test_inertia_law_sign_on_a_clean_inertia_error():
+    """Plant = the known terms except J (0.109 vs J_nom 0.07): the Lyapunov sign moves Lambda toward the true
+    1.56 and stays below it; the printed sign runs past the true value and keeps growing."""
+    from wdm_core.model import PlantModel
+    from wdm_core.params import load_test_model
+    from wdm_core.plant import Plant
+    from wdm_core.servo import ServoParams
+    p = load_plant_params('table2')
+    known = replace(p, inertia=0.07)
+    true_ratio = p.inertia / known.inertia
+    final = {}
+    for sign in ('lyapunov', 'paper'):
+        traj = Trajectory.preset('high_rate')
+        plant = Plant(PlantModel(p, load_test_model('none')), ServoParams(time_constant=0.0, rate_limit=100.0),
+                      counts_per_rev=2 ** 20, theta0=traj.params.theta0)
+        ctl = AdaptiveController(ControllerConfig(g1=0.0, g2=0.001, deadband=0.0, update_sign=sign), known, traj)
+        t = ctl.config.period
+        history = []
+        for k in range(int(2 * 16.7 / t)):
+            s = plant.sample()
+            r = ctl.step(k * t, s.theta_measured)
+            plant.advance(r.phi, (k + 1) * t)
+            history.append(ctl.inertia_ratio)
+        final[sign] = history
+    lyap, paper = final['lyapunov'], final['paper']
+    assert 1.15 < lyap[-1] < true_ratio and max(lyap) < true_ratio
+    assert paper[-1] > true_ratio + 0.4 and paper[-1] > paper[len(paper) // 2]

@@ -285,6 +285,20 @@ def summarize_recording(directory: str, period: float = 16.7) -> BatchResult:
     return result
 
 
+def format_markdown(name: str, result: BatchResult) -> str:
+    """Markdown table rows: cycle, RMS and max error (deg), estimates at the cycle's end; then steady state."""
+    lines = [f'**{name}**', '', '| cycle | end (s) | RMS (deg) | max (deg) | beta_0..3 (N m) | Lambda |',
+             '|---:|---:|---:|---:|---|---:|']
+    for c in result.cycles:
+        if c.rms_deg != c.rms_deg:
+            continue
+        lines.append(f'| {c.cycle} | {c.t_end:.1f} | {c.rms_deg:.3f} | {c.max_deg:.3f} | '
+                     + ', '.join(f'{b:+.3f}' for b in c.beta) + f' | {c.inertia_ratio:.3f} |')
+    steady, t_ss = result.steady_state()
+    lines += ['', f'steady-state RMS {steady:.3f} deg (mean of the last two cycles), reached at {t_ss:.1f} s', '']
+    return '\n'.join(lines)
+
+
 def _parse_sets(items: Sequence[str]) -> dict[str, Any]:
     import yaml
     out: dict[str, Any] = {}
@@ -309,11 +323,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument('--warm', help='estimates YAML to start from (sets estimates_file)')
     ap.add_argument('--out', help='directory for steps.csv, summary.json, estimates.yaml')
     ap.add_argument('--summarize', metavar='DIR', help='only summarize a recorded run (state_recorder CSVs)')
+    ap.add_argument('--markdown', action='store_true', help='print the per-cycle table as Markdown')
     args = ap.parse_args(argv)
     try:
         if args.summarize:
             rec = summarize_recording(args.summarize)
-            print(format_summary(args.summarize, rec))
+            print((format_markdown if args.markdown else format_summary)(args.summarize, rec))
             with open(os.path.join(args.summarize, 'summary.json'), 'w', encoding='utf-8') as fh:
                 json.dump(summary_dict(rec), fh, indent=1)
             return 0
@@ -338,7 +353,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             values = {**ctl_values, **dict(combo)}
             result = run(plant_values, values, duration=args.duration, cycles=cycles, keep_rows=bool(args.out))
             label = name + (' [' + ', '.join(f'{k}={v}' for k, v in combo) + ']' if combo else '')
-            print(format_summary(label, result), flush=True)
+            print((format_markdown if args.markdown else format_summary)(label, result), flush=True)
             if args.out and not grid:
                 os.makedirs(args.out, exist_ok=True)
                 write_csv(os.path.join(args.out, 'steps.csv'), result.rows)
