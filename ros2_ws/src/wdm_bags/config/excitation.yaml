@@ -12,3 +12,4 @@ excitation:
     ramp_s: 2.0
     trigger: timer
     rate_hz: 61.03
+    min_subscribers: 1            # 2 with a recorder running: no command goes unrecorded

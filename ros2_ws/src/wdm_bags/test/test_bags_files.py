@@ -293,3 +293,27 @@ def test_compare_runs_without_ros(tmp_path, py):
     summary = json.loads((tmp_path / 'out' / 'summary.json').read_text())
     assert summary[0]['cycles'][1]['rms_error_deg'] == pytest.approx(0.5 / math.sqrt(2),
                                                                      rel=0.01)
+
+
+def test_recorder_topic_selection():
+    from wdm_bags.record import build_parser, make_selector
+    sel = make_selector(build_parser().parse_args([]))               # default: the rig topics
+    assert sel('/wdm/encoder') and sel('/clock') and not sel('/rosout')
+    sel = make_selector(build_parser().parse_args(['/a', '/_hidden/x']))
+    assert sel('/a') and sel('/_hidden/x') and not sel('/wdm/encoder')
+    sel = make_selector(build_parser().parse_args(['--all', '--exclude', '^/rosout$']))
+    assert sel('/anything') and not sel('/rosout') and not sel('/x/_service_event')
+    sel = make_selector(build_parser().parse_args(['--regex', '^/wdm/(encoder|wing_.*)$']))
+    assert sel('/wdm/encoder') and sel('/wdm/wing_cmd') and not sel('/wdm/estimates')
+
+
+def test_play_remap_parsing_and_cli_split():
+    from wdm_bags.cliargs import split_ros_args
+    from wdm_bags.play import parse_remaps
+    assert parse_remaps(['/a:=/b', 'c:=/d']) == {'/a': '/b', 'c': '/d'}
+    with pytest.raises(ValueError):
+        parse_remaps(['/a=/b'])
+    ours, ros = split_ros_args(['play', 'bag', '--remap', '/a:=/b', '--ros-args', '-p',
+                                'x:=1', '--', '--rate', '2'])
+    assert ours == ['bag', '--remap', '/a:=/b', '--rate', '2']
+    assert ros == ['play', '--ros-args', '-p', 'x:=1']

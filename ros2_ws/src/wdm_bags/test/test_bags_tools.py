@@ -84,15 +84,26 @@ def test_open_loop_excitation_through_the_lockstep_simulator(tmp_path, exe, ros_
                             'open_loop_excitation'], env=ros_env,
                            stderr=subprocess.PIPE, text=True)
     plant = None
+    err_lines = []
     try:
-        time.sleep(1.0)
+        # The plant waits for its first command (lockstep); start the excitation only once
+        # the recorder has matched the plant's streams, and let the excitation wait until the
+        # recorder and the plant both subscribe to its commands (min_subscribers 2).
         plant = subprocess.Popen([str(plant_exe), '--ros-args', '--params-file',
                                   str(plant_cfg)], env=ros_env, stderr=subprocess.DEVNULL,
                                  stdout=subprocess.DEVNULL)
-        time.sleep(2.0)                          # the recorder matches the plant first
+        wanted = {'/wdm/encoder', '/wdm/wing_angle', '/clock'}
+        deadline = time.monotonic() + 30
+        while wanted and time.monotonic() < deadline:
+            line = rec.stderr.readline()
+            err_lines.append(line)
+            m = re.match(r'record: matched (\S+) \((\d+) publishers\)', line)
+            if m and int(m.group(2)) > 0:
+                wanted.discard(m.group(1))
+        assert not wanted, ''.join(err_lines)
         ex = subprocess.run([str(exe('excitation')), '--ros-args', '--params-file',
-                             str(ex_cfg)], env=ros_env, capture_output=True, text=True,
-                            timeout=60)
+                             str(ex_cfg), '-p', 'min_subscribers:=2'], env=ros_env,
+                            capture_output=True, text=True, timeout=60)
         assert ex.returncode == 0, ex.stderr      # ends by itself after duration_s
         time.sleep(0.5)
     finally:
@@ -104,6 +115,7 @@ def test_open_loop_excitation_through_the_lockstep_simulator(tmp_path, exe, ros_
     assert rec.returncode == 0, err
     reader = bf.BagReader(bag)
     counts = {n: t.message_count for n, t in reader.topics.items()}
+    # every command of the 10 s excitation, and every sample it answered, was recorded
     assert counts['/wdm/wing_cmd'] >= int(10.0 * 61.03)
     assert counts['/wdm/encoder'] >= counts['/wdm/wing_cmd']
     res = subprocess.run([str(exe('validate_model')), str(bag)], env=ros_env,

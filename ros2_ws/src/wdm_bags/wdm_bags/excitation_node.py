@@ -30,6 +30,9 @@ SPECS = [
     ParamSpec('ramp_s', 2.0, 'raised-cosine fade in/out (s)', 0.0, 600.0),
     ParamSpec('trigger', 'timer', "'timer' (real time, rate_hz) or 'sample' (one per encoder sample)"),
     ParamSpec('rate_hz', 61.03, 'command rate in timer mode (Hz)', 1.0, 1000.0),
+    ParamSpec('min_subscribers', 1, 'start only once /wdm/wing_cmd has this many subscribers '
+              '(plant or servo bridge, + 1 for a recorder), so no command goes unrecorded',
+              0, 100),
 ]
 
 
@@ -50,13 +53,28 @@ class ExcitationNode(Node):
             duration=float(v['duration_s']), ramp=float(v['ramp_s'])).validate()
         self.done_future = Future()
         self.t_first = None
+        self.min_subscribers = int(v['min_subscribers'])
+        self.waiting_logged = False
         self.pub = self.create_publisher(WingCommand, WING_CMD, rig_qos())
         if v['trigger'] == 'sample':
             self.create_subscription(EncoderReading, ENCODER, self.on_sample, rig_qos())
         else:
             self.create_timer(1.0 / v['rate_hz'], self.on_timer)
 
+    def ready(self) -> bool:
+        """True once enough subscribers are matched (checked until the first command)."""
+        if self.t_first is not None:
+            return True
+        if self.pub.get_subscription_count() >= self.min_subscribers:
+            return True
+        if not self.waiting_logged:
+            self.waiting_logged = True
+            self.get_logger().info(f'waiting for {self.min_subscribers} subscribers on {WING_CMD}')
+        return False
+
     def command(self, stamp, t: float) -> None:
+        if not self.ready():
+            return
         if self.t_first is None:
             self.t_first = t
         elapsed = t - self.t_first

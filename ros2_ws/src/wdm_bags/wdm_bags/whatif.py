@@ -11,15 +11,18 @@ the new commands; it shows what the controller would command and estimate on tha
 
 import argparse
 import os
+import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import List, Optional
 
 from .bagfile import BagReader
 
+CONTROLLER_OUTPUTS = ['/wdm/wing_cmd', '/wdm/controller_state', '/wdm/estimates']
 RECORD_TOPICS = ['/wdm/encoder', '/wdm/wing_cmd', '/wdm/controller_state', '/wdm/estimates',
                  '/wdm/estimates_array', '/clock']
 
@@ -32,6 +35,29 @@ def _executable(pkg: str, exe: str) -> Path:
             return path
     raise FileNotFoundError(f'no executable {exe!r} of package {pkg!r} in AMENT_PREFIX_PATH '
                             f'(build it: colcon build --packages-select {pkg})')
+
+
+class MatchWatcher:
+    """Forwards the recorder's stderr and notes its 'record: matched TOPIC (N ...' lines."""
+
+    def __init__(self, proc: subprocess.Popen) -> None:
+        self.matched = set()
+        self.cond = threading.Condition()
+        self.thread = threading.Thread(target=self._read, args=(proc,), daemon=True)
+        self.thread.start()
+
+    def _read(self, proc: subprocess.Popen) -> None:
+        for line in proc.stderr:
+            sys.stderr.write(line)
+            m = re.match(r'record: matched (\S+) \((\d+) publishers\)', line)
+            if m and int(m.group(2)) > 0:
+                with self.cond:
+                    self.matched.add(m.group(1))
+                    self.cond.notify_all()
+
+    def wait(self, topics: List[str], timeout: float) -> bool:
+        with self.cond:
+            return self.cond.wait_for(lambda: set(topics) <= self.matched, timeout=timeout)
 
 
 def _stop(proc: subprocess.Popen, name: str, timeout: float = 15.0) -> int:
@@ -110,12 +136,16 @@ def main(argv: Optional[List[str]] = None) -> int:
     for path in args.params_file:
         rec_cmd += ['--params-file', str(path)]
     print(f'whatif: recording to {out}', file=sys.stderr, flush=True)
-    recorder = subprocess.Popen(rec_cmd)
+    recorder = subprocess.Popen(rec_cmd, stderr=subprocess.PIPE, text=True)
+    watcher = MatchWatcher(recorder)
     controller = None
     try:
-        time.sleep(1.0)
         controller = subprocess.Popen([str(controller_exe), *ros])
-        time.sleep(1.0)
+        # The run starts only once the recorder has matched the controller's outputs.
+        if not watcher.wait(CONTROLLER_OUTPUTS, timeout=30.0):
+            print(f'whatif: the recorder did not see the controller\'s topics '
+                  f'{CONTROLLER_OUTPUTS} within 30 s', file=sys.stderr)
+            return 1
         if controller.poll() is not None:
             print(f'whatif: the controller exited with code {controller.returncode} '
                   f'(see its message above)', file=sys.stderr)
@@ -123,7 +153,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         play = subprocess.run([str(play_exe), str(args.bag), '--topics', args.encoder_topic,
                                '--clock', '100', '--rate', str(args.rate),
                                '--wait-subscribers', '20', '--subscribers', '2',
-                               '--delay', '1.0'])
+                               '--delay', '0.5'])
         time.sleep(1.0)
         if play.returncode != 0:
             print('whatif: the replay failed', file=sys.stderr)

@@ -1,0 +1,76 @@
+"""The player's scheduling loop and publisher QoS (used by ``play``).
+
+Times: bag log times in ns; wall clock = time.monotonic().
+"""
+
+import time
+from typing import Dict, List
+
+
+def publisher_qos(offers: List[Dict]):
+    """The QoS to offer on replay: the recorded one when all publishers agreed."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    reliability, durability = ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE
+    if offers:
+        rel = {o.get('reliability') for o in offers}
+        dur = {o.get('durability') for o in offers}
+        if rel == {'best_effort'}:
+            reliability = ReliabilityPolicy.BEST_EFFORT
+        if dur == {'transient_local'}:
+            durability = DurabilityPolicy.TRANSIENT_LOCAL
+    depth = 1000
+    if durability == DurabilityPolicy.TRANSIENT_LOCAL:
+        depth = max(1, max(int(o.get('depth') or 0) for o in offers))
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability,
+                      durability=durability)
+
+
+def wait_for_subscribers(pubs, timeout: float, stop, needed: int = 1) -> None:
+    deadline = time.monotonic() + timeout
+    while timeout > 0 and not stop['flag'] and time.monotonic() < deadline:
+        if all(p.get_subscription_count() >= needed for p in pubs.values()):
+            return
+        time.sleep(0.05)
+
+
+def play_once(reader, pubs, clock_pub, args, stop, log) -> int:
+    from rosgraph_msgs.msg import Clock
+    bag0 = reader.start_ns + int(args.start_offset * 1e9)
+    spin = args.spin_us * 1e-6
+    clock_period = 1.0 / args.clock if args.clock else 0.0
+    wall0 = None
+    next_clock = 0.0
+    count = 0
+
+    def publish_clock(bag_ns: int) -> None:
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(int(bag_ns), 1_000_000_000)
+        clock_pub.publish(msg)
+
+    for item in reader.messages(topics=list(pubs), start_ns=bag0):
+        if wall0 is None:  # start the clock once the first message is at hand
+            wall0 = time.monotonic()
+            next_clock = wall0
+        target = wall0 + (item.log_time - bag0) / 1e9 / args.rate
+        while True:
+            if stop['flag']:
+                return count
+            now = time.monotonic()
+            if clock_pub is not None and now >= next_clock:
+                publish_clock(bag0 + (now - wall0) * args.rate * 1e9)
+                next_clock += clock_period
+                continue
+            remaining = target - now
+            if remaining <= 0:
+                break
+            wake = min(target, next_clock) if clock_pub is not None else target
+            gap = wake - now - spin
+            if gap > 0:
+                time.sleep(min(gap, 0.1))
+        pubs[item.topic].publish(item.data)
+        if args.timing_log:
+            log.append((item.topic, item.log_time, time.monotonic_ns()))
+        count += 1
+    return count
+
+

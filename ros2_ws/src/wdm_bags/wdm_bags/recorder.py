@@ -1,0 +1,173 @@
+"""The recorder's node wiring: raw subscriptions, discovery, QoS adaptation, the BagWriter.
+
+Used by ``record`` (the CLI).  Receive time = the middleware's received_timestamp.
+"""
+
+import importlib
+import sys
+import time
+from typing import Dict, List, Optional
+
+from . import bagfile as bf
+
+# The rig's topics, their types and the QoS their publishers offer (wdm_ros.topics).  These
+# are subscribed at start-up, before discovery, so a fast (lockstep) run is recorded from
+# its first message.  (type, durability)
+RIG_TYPES = {
+    '/wdm/encoder': ('wdm_msgs/msg/EncoderReading', 'volatile'),
+    '/wdm/wing_cmd': ('wdm_msgs/msg/WingCommand', 'volatile'),
+    '/wdm/wing_angle': ('wdm_msgs/msg/WingAngle', 'volatile'),
+    '/wdm/estimates': ('wdm_msgs/msg/ParameterEstimates', 'transient_local'),
+    '/wdm/controller_state': ('wdm_msgs/msg/ControllerState', 'volatile'),
+    '/clock': ('rosgraph_msgs/msg/Clock', 'volatile'),
+}
+RIG_TOPICS = list(RIG_TYPES)
+SUB_DEPTH = 1000
+
+
+def _import_type(msgtype: str):
+    pkg, ns, name = bf.normalize_type(msgtype).split('/')
+    return getattr(importlib.import_module(f'{pkg}.{ns}'), name)
+
+
+def _qos_dict(q) -> Dict:
+    return bf.make_qos(int(q.history), q.depth, int(q.reliability), int(q.durability),
+                       q.deadline.nanoseconds, q.lifespan.nanoseconds, int(q.liveliness),
+                       q.liveliness_lease_duration.nanoseconds,
+                       q.avoid_ros_namespace_conventions)
+
+
+def _hash_str(type_hash) -> str:
+    try:
+        if type_hash is not None and int(type_hash.version) == 1:
+            return 'RIHS01_' + bytes(type_hash.value).hex()
+    except (AttributeError, TypeError, ValueError):
+        pass
+    return ''
+
+
+class Recorder:
+    """The recording node's wiring: discovery timer, raw subscriptions, the BagWriter."""
+
+    def __init__(self, node, writer: bf.BagWriter, select) -> None:
+        self.node = node
+        self.writer = writer
+        self.select = select
+        self.channels: Dict[str, int] = {}
+        self.subs = []
+        self.skipped: Dict[str, str] = {}
+        self.error: Optional[str] = None
+        self.matched: Dict[str, int] = {}
+
+    def report_matches(self) -> None:
+        """Print 'record: matched TOPIC (N publishers)' when a topic's matched count changes
+        (orchestrators such as whatif wait for these lines before starting a run)."""
+        for sub in self.subs:
+            count = sub.get_publisher_count()
+            if count != self.matched.get(sub.topic_name, 0):
+                self.matched[sub.topic_name] = count
+                print(f'record: matched {sub.topic_name} ({count} publishers)',
+                      file=sys.stderr, flush=True)
+
+    def discover(self) -> None:
+        """Subscribe to newly seen selected topics; note the offers of new publishers."""
+        for topic, types in self.node.get_topic_names_and_types():
+            if topic in self.channels:
+                self._merge_offers(topic)
+                continue
+            if topic in self.skipped or not self.select(topic):
+                continue
+            pubs = self.node.get_publishers_info_by_topic(topic)
+            if not pubs:
+                continue
+            msgtype = types[0]
+            try:
+                cls = _import_type(msgtype)
+            except (ImportError, AttributeError, ValueError):
+                self.skipped[topic] = msgtype
+                print(f'record: skipping {topic}: type {msgtype} is not installed',
+                      file=sys.stderr, flush=True)
+                continue
+            offers = [_qos_dict(p.qos_profile) for p in pubs]
+            self.subscribe(topic, msgtype, cls, offers, _hash_str(pubs[0].topic_type_hash))
+
+    def presubscribe(self) -> None:
+        """Subscribe to the selected rig topics right away (known types and offers)."""
+        for topic, (msgtype, durability) in RIG_TYPES.items():
+            if not self.select(topic) or topic in self.channels:
+                continue
+            try:
+                cls = _import_type(msgtype)
+            except (ImportError, AttributeError):
+                continue
+            depth = 1 if durability == 'transient_local' else 50
+            offer = bf.make_qos(1, depth, 1, 1 if durability == 'transient_local' else 2)
+            self.subscribe(topic, msgtype, cls, [offer], '')
+
+    def subscribe(self, topic: str, msgtype: str, cls, offers: List[Dict],
+                  type_hash: str) -> None:
+        """Register the topic in the bag and create its raw subscription."""
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        reliable = all(o['reliability'] == 'reliable' for o in offers)
+        latched = all(o['durability'] == 'transient_local' for o in offers)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=SUB_DEPTH,
+            reliability=(ReliabilityPolicy.RELIABLE if reliable
+                         else ReliabilityPolicy.BEST_EFFORT),
+            durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                        else DurabilityPolicy.VOLATILE))
+        try:
+            encoding, text = bf.message_definition(msgtype)
+        except bf.MissingDefinitionError as exc:
+            print(f'record: no .msg definition for {exc} ({topic}); the bag will not be '
+                  f'self-describing for it', file=sys.stderr, flush=True)
+            encoding, text = 'unknown', ''
+        type_hash = type_hash or bf.type_hash_from_share(msgtype)
+        info = bf.TopicInfo(name=topic, msgtype=msgtype, qos=_dedup(offers),
+                            type_hash=type_hash, schema_encoding=encoding,
+                            schema_text=text)
+        try:
+            cid = self.writer.add_topic(info)
+        except bf.BagWriteError as exc:
+            self.error = str(exc)
+            return
+        self.channels[topic] = cid
+        self.subs.append(self.node.create_subscription(
+            cls, topic, self._callback(cid), qos, raw=True))
+        print(f'record: subscribed to {topic} [{msgtype}]', file=sys.stderr, flush=True)
+
+    def _merge_offers(self, topic: str) -> None:
+        """Keep the offers of publishers seen later (metadata.yaml lists them all)."""
+        info = self.writer.topics[self.channels[topic]]
+        for pub in self.node.get_publishers_info_by_topic(topic):
+            offer = _qos_dict(pub.qos_profile)
+            if offer not in info.qos:
+                info.qos.append(offer)
+            if not info.type_hash:
+                info.type_hash = _hash_str(pub.topic_type_hash)
+
+    def _callback(self, cid: int):
+        writer = self.writer
+
+        def on_message(data, msg_info):
+            if self.error:
+                return
+            recv = msg_info.get('received_timestamp', 0) if msg_info else 0
+            sent = msg_info.get('source_timestamp', 0) if msg_info else 0
+            if not recv:
+                recv = time.time_ns()
+            try:
+                writer.write(cid, recv, data, sent or recv)
+            except bf.BagWriteError as exc:
+                self.error = str(exc)
+        return on_message
+
+
+def _dedup(items: List[Dict]) -> List[Dict]:
+    out: List[Dict] = []
+    for item in items:
+        if item not in out:
+            out.append(item)
+    return out
+
+
