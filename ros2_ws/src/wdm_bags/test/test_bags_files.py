@@ -219,6 +219,7 @@ def test_settling_and_steady_state_definitions():
     assert settling_time(t, np.ones(10) * 2, 1.0) is None
     assert steady_state([4.0, 2.0, 1.0, 0.5, 0.5, 0.5], 0.1, 0.0) == 3
     assert steady_state([0.5, 0.5], 0.1, 0.0) == 0
+    assert steady_state([1.32, 1.18, 1.09], 0.1, 0.05) == 1   # short run: judged by the last
 
 
 AMPS_DEG = [2.0, 1.0, 0.5, 0.25, 0.1, 0.1, 0.1]

@@ -10,8 +10,9 @@ Definitions (also in the report and the package README):
   is outside the band);
 - run time to steady state: the start of the first cycle k from which every cycle's RMS
   error is <= (1 + rel_tol) * RMS_final + abs_tol_deg, where RMS_final is the median RMS of
-  the last min(3, n) cycles (defaults rel_tol = 0.10, abs_tol_deg = 0.05); reported as the
-  cycle index and as seconds since the first sample of the run.
+  the last k = min(3, max(1, n // 3)) of the n cycles (so a short run is judged by its last
+  cycle; defaults rel_tol = 0.10, abs_tol_deg = 0.05); reported as the cycle index and as
+  seconds since the first sample of the run.
 """
 
 import math
@@ -70,11 +71,16 @@ def settling_time(t: np.ndarray, e: np.ndarray, band: float) -> Optional[float]:
     return float(t[last + 1] - t[0])
 
 
+def final_count(n: int) -> int:
+    """How many of n cycles define the final (steady) RMS: min(3, max(1, n // 3))."""
+    return min(3, max(1, n // 3))
+
+
 def steady_state(rms: List[float], rel_tol: float, abs_tol: float) -> Optional[int]:
     """Index of the first cycle from which every RMS is within tolerance of the final RMS."""
     if not rms:
         return None
-    final = float(np.median(rms[-min(3, len(rms)):]))
+    final = float(np.median(rms[-final_count(len(rms)):]))
     limit = (1.0 + rel_tol) * final + abs_tol
     k = len(rms)
     while k > 0 and rms[k - 1] <= limit:
@@ -116,5 +122,5 @@ def run_metrics(label: str, t: np.ndarray, e: np.ndarray, cycle: np.ndarray,
         max_error_deg=float(np.max(np.abs(e_deg))) if e_deg.size else float('nan'),
         steady_state_cycle=cycles[ss].cycle if ss is not None else None,
         time_to_steady_state_s=cycles[ss].t_start_s if ss is not None else None,
-        steady_state_rms_deg=(float(np.median(rms[-min(3, len(rms)):])) if rms else None),
+        steady_state_rms_deg=(float(np.median(rms[-final_count(len(rms)):])) if rms else None),
         definitions={'band_deg': band_deg, 'rel_tol': rel_tol, 'abs_tol_deg': abs_tol_deg})

@@ -220,7 +220,8 @@ def write_report(runs: List[RunData], metrics: List[RunMetrics], plots: Dict[str
               f'within +-{d["band_deg"]} deg to the end of the cycle ("-" = never).',
               f'- steady state: the first cycle from which every cycle RMS <= '
               f'(1 + {d["rel_tol"]}) * RMS_final + {d["abs_tol_deg"]} deg, RMS_final = median '
-              f'RMS of the last 3 cycles; time to steady state = start of that cycle, seconds '
+              f'RMS of the last min(3, max(1, n // 3)) of the n cycles; time to steady '
+              f'state = start of that cycle, seconds '
               f'since the run\'s first sample.', '']
     if 'side_by_side' in plots:
         lines += ['## Side by side', '']
