@@ -28,6 +28,8 @@ while [ $# -gt 0 ]; do
         *) echo "experiment.sh: unknown option '$1'" >&2; usage ;;
     esac
 done
+# the emulated board runs on the wall clock: --hardware implies --realtime
+[ -n "$HARDWARE" ] && REALTIME=1
 case "$NAME" in
     delta_nonadaptive|delta_adaptive|delta_high_rate|delta_large_high_rate|f18_no_inertia|f18_adaptive|open_loop_excitation) ;;
     *) echo "experiment.sh: unknown experiment '$NAME'" >&2; usage ;;
@@ -65,7 +67,9 @@ PLANT_ARGS=(--ros-args --params-file "$PCFG/plant_sim.yaml" --params-file "$CFG/
             -p "max_sim_time_s:=$DURATION")
 CTL_ARGS=(--ros-args --params-file "$CFG/adaptive_controller.yaml" --params-file "$CFG/$NAME.yaml")
 if [ "$REALTIME" = 1 ]; then
-    PLANT_ARGS+=(-p lockstep:=false)
+    # real time: the controller starts its maneuver clock at its first fresh sample, ~2 s after start-up
+    PLANT_ARGS=(--ros-args --params-file "$PCFG/plant_sim.yaml" --params-file "$CFG/$NAME.yaml"
+                -p "max_sim_time_s:=$(python3 -c "print(float('$DURATION') + 5.0)")" -p lockstep:=false)
     CTL_ARGS+=(-p trigger:=timer -p use_sim_time:=false)
 fi
 [ -n "$WARM" ] && CTL_ARGS+=(-p "estimates_file:=$WARM")
@@ -81,24 +85,46 @@ else
 fi
 start state_recorder wdm_controller state_recorder --ros-args -p "out_dir:=$RUN/csv"
 
-# ---- hardware: HERE the emulated rig replaces plant_sim (hw dev's bridge + emulator) -------------
+# ---- hardware: the emulated rig (hw dev's emulator + hw_bridge) replaces plant_sim ---------------
+HWRUN="$ROOT/ros2_ws/install/wdm_hw_bridge/share/wdm_hw_bridge/scripts/run_emulated.sh"
 if [ -n "$HARDWARE" ]; then
     case "$HARDWARE" in
-        emulated-serial|emulated-sysfs) ;;
+        emulated-serial) HWMODE=serial ;;
+        emulated-sysfs) HWMODE=sysfs ;;
         *) echo "experiment.sh: --hardware must be emulated-serial or emulated-sysfs" >&2; exit 64 ;;
     esac
-    HWLIB="$ROOT/ros2_ws/install/wdm_hw_bridge/lib/wdm_hw_bridge"
-    if [ ! -x "$HWLIB/hw_bridge" ] || [ ! -x "$HWLIB/emulator" ]; then
-        echo "experiment.sh: --hardware $HARDWARE needs wdm_hw_bridge's hw_bridge and emulator (not installed)" >&2
+    [ "$NAME" != open_loop_excitation ] || { echo "experiment.sh: --hardware is for the closed-loop experiments" >&2; exit 64; }
+    [ -x "$HWRUN" ] || { echo "experiment.sh: --hardware needs wdm_hw_bridge's run_emulated.sh (not installed: $HWRUN)" >&2; exit 1; }
+    # the experiment's test model and initial angle, from its plant_sim block
+    read -r HW_TM HW_TH0 < <(python3 - "$CFG/$NAME.yaml" <<'PY'
+import sys, yaml
+p = (yaml.safe_load(open(sys.argv[1])).get('plant_sim') or {}).get('ros__parameters') or {}
+print(p.get('test_model', 'none'), p.get('theta0_deg', 0.0))
+PY
+)
+    echo "[experiment] starting the emulated rig ($HWMODE, test model $HW_TM, theta0 $HW_TH0 deg)"
+    if ! "$HWRUN" "$HWMODE" --root "$RUN/hw" --test-model "$HW_TM" --detach \
+            --emulator-arg --theta0-deg --emulator-arg "$HW_TH0" >"$RUN/logs/run_emulated.log" 2>&1; then
+        echo "experiment.sh: the emulated rig did not start (see $RUN/logs/run_emulated.log, $RUN/hw/*.log)" >&2
+        "$HWRUN" stop "$RUN/hw" >/dev/null 2>&1 || true
         exit 1
     fi
-    echo "experiment.sh: --hardware $HARDWARE is not wired yet (hw_bridge/emulator arguments to be agreed" \
-         "with the hw dev; the emulated board runs in real time, so it needs --realtime)" >&2
-    exit 1
+    start controller wdm_controller adaptive_controller "${CTL_ARGS[@]}"
+    T0=$(date +%s.%N)
+    sleep "$DURATION"
+    WALL=$(python3 -c "import time; print(round(time.time() - $T0, 1))")
+    cleanup
+    PIDS=()
+    "$HWRUN" stop "$RUN/hw" || true
+    trap - EXIT
+    echo "[experiment] emulated-hardware run finished after $WALL s"
+    RC=0
 fi
 
 # ---- the experiment ------------------------------------------------------------------------------
-if [ "$NAME" = open_loop_excitation ]; then
+if [ -n "$HARDWARE" ]; then
+    :   # done above
+elif [ "$NAME" = open_loop_excitation ]; then
     EXC="$ROOT/ros2_ws/install/wdm_bags/lib/wdm_bags/excitation"
     [ -x "$EXC" ] || { echo "experiment.sh: open_loop_excitation needs wdm_bags' excitation executable (not installed)" >&2; exit 1; }
     EXC_ARGS=(--ros-args --params-file "$CFG/$NAME.yaml" -p "duration_s:=$DURATION")
@@ -107,23 +133,25 @@ if [ "$NAME" = open_loop_excitation ]; then
 else
     start controller wdm_controller adaptive_controller "${CTL_ARGS[@]}"
 fi
-sleep 2   # discovery before the plant's first sample
-T0=$(date +%s.%N)
-set +e
-"$ROOT/scripts/run_node.sh" wdm_plant_sim plant_sim "${PLANT_ARGS[@]}" >"$RUN/logs/plant_sim.log" 2>&1
-RC=$?
-set -e
-WALL=$(python3 -c "import time; print(round(time.time() - $T0, 1))")
-sleep 1   # let the recorders take the last messages
-cleanup
-PIDS=()
-trap - EXIT
+if [ -z "$HARDWARE" ]; then
+    sleep 2   # discovery before the plant's first sample
+    T0=$(date +%s.%N)
+    set +e
+    "$ROOT/scripts/run_node.sh" wdm_plant_sim plant_sim "${PLANT_ARGS[@]}" >"$RUN/logs/plant_sim.log" 2>&1
+    RC=$?
+    set -e
+    WALL=$(python3 -c "import time; print(round(time.time() - $T0, 1))")
+    sleep 1   # let the recorders take the last messages
+    cleanup
+    PIDS=()
+    trap - EXIT
+fi
 if [ $RC -ne 0 ]; then
     echo "experiment.sh: plant_sim exited with $RC (see $RUN/logs/plant_sim.log):" >&2
     tail -n 5 "$RUN/logs/plant_sim.log" >&2
     exit $RC
 fi
-echo "[experiment] run finished in $WALL s wall for $DURATION s sim time"
+echo "[experiment] run finished in $WALL s wall for $DURATION s $([ "$REALTIME" = 1 ] && echo 'real time' || echo 'sim time')"
 if [ "$NAME" != open_loop_excitation ]; then
     for log in controller; do
         if grep -q "refusing to start" "$RUN/logs/$log.log"; then cat "$RUN/logs/$log.log" >&2; exit 2; fi

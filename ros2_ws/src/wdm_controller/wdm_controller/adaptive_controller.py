@@ -127,7 +127,8 @@ class AdaptiveControllerNode(Node):
         cmd = WingCommand(phi=self.settings.safe_phi, xi=math.nan, saturated=False)
         cmd.header.stamp = stamp
         self.cmd_pub.publish(cmd)
-        st = ControllerState(phi_cmd=self.settings.safe_phi, xi=math.nan, sample_age=age)
+        st = ControllerState(phi_cmd=self.settings.safe_phi, xi=math.nan, e=math.nan, e_dot=math.nan, e1=math.nan,
+                             sample_age=age)
         st.header.stamp = stamp
         self.state_pub.publish(st)
         self._publish_estimates(stamp, math.nan, self.controller.adapting, False, age)

@@ -239,8 +239,9 @@ def format_summary(name: str, result: BatchResult) -> str:
 def summarize_recording(directory: str, period: float = 16.7) -> BatchResult:
     """Per-cycle statistics from a recorded run (state_recorder's controller_state.csv, estimates.csv).
 
-    Cycles come from the maneuver_cycle field; a cycle counts as full when it spans at least 99 % of
-    ``period`` (s).  Estimates per cycle are the last ones stamped in it.
+    Cycles come from the maneuver_cycle field; a cycle counts as full when the next one follows it or it
+    spans at least 99 % of ``period`` (s).  Rows of a held safe command (e = NaN) are left out.
+    Estimates per cycle are the last ones stamped in it.
     """
     state_path = os.path.join(directory, 'controller_state.csv')
     if not os.path.isfile(state_path):
@@ -273,7 +274,7 @@ def summarize_recording(directory: str, period: float = 16.7) -> BatchResult:
     result = BatchResult(steps=sum(a[0] for a in acc.values()))
     for c in sorted(acc):
         n, sq, mx, first, last = acc[c]
-        full = (last - first) * 1e-9 >= 0.99 * period - 0.05
+        full = c != max(acc) or (last - first) * 1e-9 >= 0.99 * period - 0.05   # followed by the next cycle
         beta, lam = est.get(c, ((math.nan,) * 4, math.nan))
         result.cycles.append(CycleStats(cycle=c, t_end=(last - (t0 or 0)) * 1e-9,
                                         rms_deg=math.degrees(math.sqrt(sq / n)) if full else math.nan,
