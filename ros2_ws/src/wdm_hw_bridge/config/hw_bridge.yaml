@@ -13,6 +13,9 @@ hw_bridge:
     heartbeat_period_s: 0.05  # host heartbeat period to the board, s [0.005, 1]
     link_timeout_s: 0.5  # no frame from the board for this long = link lost, s [0.05, 10]
     reconnect_period_s: 1.0  # retry period for reopening a lost device, s [0.05, 60]
+    servo_output: 'backend'  # servo pulses from 'backend' (the board / sysfs PWM) or 'maestro' (a Pololu Maestro, compact protocol)
+    maestro_port: '/dev/ttyACM1'  # the Maestro's command port (servo_output 'maestro')
+    maestro_channel: 0  # Maestro channel of the servo [0, 23]
     sysfs_root: '/sys'  # root of the sysfs tree (tests point it at an emulated tree)
     counter_device: 'counter0'  # counter device under bus/counter/devices
     counter_count: 'count0'  # count of the pitch encoder in the counter device

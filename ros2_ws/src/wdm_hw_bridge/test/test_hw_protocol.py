@@ -88,6 +88,16 @@ def test_sequence_gaps_wrap():
     assert sum(rx.update(s) for s in kept) == 5 and rx.gaps == 5
 
 
+def test_board_clock_monotonic_after_a_delayed_start():
+    clock = p.BoardClock()
+    out = []
+    for k in range(100):        # the first 10 frames were buffered for 80 ms, then 0.5 ms delay
+        delay = 0.08 - 0.008 * k if k < 10 else 0.0005
+        out.append(clock.to_host(k * 4000, 50.0 + k * 0.004 + delay))
+    assert all(b > a for a, b in zip(out, out[1:]))
+    assert out[-1] == pytest.approx(50.0 + 99 * 0.004 + 0.0005, abs=1e-4)
+
+
 def test_board_clock_unwraps_and_takes_lowest_delay():
     clock = p.BoardClock()
     host0 = 1000.0

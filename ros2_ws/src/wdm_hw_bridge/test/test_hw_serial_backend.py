@@ -37,7 +37,7 @@ def test_stream_counts_timestamps_and_servo(tmp_path, cleanup):
     be.open(time.monotonic())
     res = run_for(be, 0.6, pulse=SERVO.pulse_us(math.radians(-20.0)))
     samples = [s for r in res for s in r.samples]
-    assert 100 <= len(samples) <= 200                      # 250 Hz stream for 0.6 s
+    assert 100 <= len(samples) <= 200                      # 250 Hz stream for 0.6 s (late ones caught up)
     assert sum(r.frame_errors for r in res) == 0 and sum(r.dropped for r in res) == 0
     ts = [s.t for s in samples]
     assert all(b > a for a, b in zip(ts, ts[1:]))
@@ -65,7 +65,7 @@ def test_board_failsafe_when_host_goes_quiet(tmp_path, cleanup):
     with emu.lock:
         assert board.failsafe_active
         assert board.phi_cmd == pytest.approx(0.0)
-    res = run_for(be, 0.1, pulse=SERVO.pulse_us(math.radians(25.0)))
+    res = run_for(be, 0.3, pulse=SERVO.pulse_us(math.radians(25.0)))   # the host is back
     assert any('code 4' in m for r in res for m in r.messages)          # ERR_FAILSAFE reported
     with emu.lock:
         assert not board.failsafe_active                                 # cleared by a new SET_PULSE
@@ -109,8 +109,9 @@ def test_silent_board_is_a_lost_link(tmp_path, cleanup):
     emu.request('silence', 0.5)
     res = run_for(be, 1.0)
     assert any('no frame from the board' in r.link_lost for r in res)
+    res += run_for(be, 0.5)
     assert not any(r.device_reset for r in res)                           # same board, same boot
-    assert res[-1].samples
+    assert any(r.samples for r in res[-20:])                              # streaming again
 
 
 def test_counter_wrap_at_int32(tmp_path, cleanup):

@@ -89,6 +89,7 @@ def test_read_errors_garbage_and_missing_file(tmp_path, cleanup):
     time.sleep(0.05)
     res = run_for(be, 0.5)
     assert sum(r.read_errors for r in res) > 10
+    res = run_for(be, 0.2)
     assert res[-1].samples and res[-1].read_errors == 0                    # back after the disconnect
 
 

@@ -26,6 +26,10 @@ PARAMS: Tuple[Tuple[str, Any, str, Optional[float], Optional[float]], ...] = (
     ('heartbeat_period_s', 0.05, 'host heartbeat period to the board, s', 0.005, 1.0),
     ('link_timeout_s', 0.5, 'no frame from the board for this long = link lost, s', 0.05, 10.0),
     ('reconnect_period_s', 1.0, 'retry period for reopening a lost device, s', 0.05, 60.0),
+    ('servo_output', 'backend', "servo pulses from 'backend' (the board / sysfs PWM) or 'maestro' "
+     '(a Pololu Maestro, compact protocol)', None, None),
+    ('maestro_port', '/dev/ttyACM1', "the Maestro's command port (servo_output 'maestro')", None, None),
+    ('maestro_channel', 0, 'Maestro channel of the servo', 0, 23),
     # sysfs backend
     ('sysfs_root', '/sys', 'root of the sysfs tree (tests point it at an emulated tree)', None, None),
     ('counter_device', 'counter0', 'counter device under bus/counter/devices', None, None),
@@ -82,6 +86,9 @@ class BridgeConfig:
     heartbeat_period_s: float = 0.05
     link_timeout_s: float = 0.5
     reconnect_period_s: float = 1.0
+    servo_output: str = 'backend'
+    maestro_port: str = '/dev/ttyACM1'
+    maestro_channel: int = 0
     sysfs_root: str = '/sys'
     counter_device: str = 'counter0'
     counter_count: str = 'count0'
@@ -132,7 +139,11 @@ class BridgeConfig:
             raise ConfigError('phi_min_deg', 'must be below phi_max_deg')
         if not self.phi_min <= self.safe_phi <= self.phi_max:
             raise ConfigError('safe_phi_deg', 'must lie within [phi_min_deg, phi_max_deg]')
-        if self.backend == 'sysfs':
+        if self.servo_output not in ('backend', 'maestro'):
+            raise ConfigError('servo_output', f"must be 'backend' or 'maestro', not {self.servo_output!r}")
+        if self.servo_output == 'maestro' and not self.maestro_port:
+            raise ConfigError('maestro_port', "must name the Maestro's command port")
+        if self.backend == 'sysfs' and self.servo_output == 'backend':
             period_us = 1e6 / self.pwm_frequency_hz
             if self.servo_max_us >= period_us:
                 raise ConfigError('pwm_frequency_hz', f'period {period_us:.0f} us is shorter than '

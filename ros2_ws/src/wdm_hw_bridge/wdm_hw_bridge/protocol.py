@@ -330,8 +330,8 @@ class BoardClock:
 
     Unwraps the 32-bit counter and keeps an offset host - board estimated from the
     lowest transport delay seen: a new offset lower than the estimate replaces it
-    at once, a higher one pulls it up slowly (``drift_gain`` per sample), so a
-    delayed frame does not shift the stamps but clock drift is followed.
+    (slewed, see ``to_host``), a higher one pulls it up slowly (``drift_gain`` per
+    sample), so a delayed frame does not shift the stamps but clock drift is followed.
     """
 
     WRAP = 1 << 32
@@ -341,6 +341,7 @@ class BoardClock:
         self._last_raw: Optional[int] = None
         self._wraps = 0
         self._offset: Optional[float] = None
+        self._last_t = 0.0
 
     def reset(self) -> None:
         self._last_raw = None
@@ -358,12 +359,17 @@ class BoardClock:
     def to_host(self, board_us: int, host_rx_s: float) -> float:
         """Host monotonic time (s) at which the board took the sample stamped ``board_us``.
 
-        ``host_rx_s``: host monotonic time (s) at which the frame was received.
+        ``host_rx_s``: host monotonic time (s) at which the frame was received.  The result
+        increases strictly with the board time: a lower offset is taken in at most half the
+        elapsed board time (stamps then run at half speed until caught up), never by a jump back.
         """
         t_board = self.board_seconds(board_us)
         offset = host_rx_s - t_board
-        if self._offset is None or offset < self._offset:
+        if self._offset is None:
             self._offset = offset
+        elif offset < self._offset:
+            self._offset = max(offset, self._offset - 0.5 * max(t_board - self._last_t, 0.0))
         else:
             self._offset += (offset - self._offset) * self._drift_gain
-        return min(t_board + self._offset, host_rx_s)
+        self._last_t = t_board
+        return t_board + self._offset

@@ -4,12 +4,17 @@ from .base import Backend, BackendError, EncoderSample, PollResult
 
 
 def make_backend(cfg, safe_pulse_us: float) -> Backend:
-    """Build the backend named by ``cfg.backend`` ('serial' or 'sysfs')."""
+    """Build the backend named by ``cfg.backend`` ('serial' or 'sysfs'), servo on a Maestro if asked."""
     if cfg.backend == 'sysfs':
         from .sysfs import SysfsBackend
-        return SysfsBackend(cfg)
-    from .serial_board import SerialBackend
-    return SerialBackend(cfg, safe_pulse_us)
+        backend = SysfsBackend(cfg)
+    else:
+        from .serial_board import SerialBackend
+        backend = SerialBackend(cfg, safe_pulse_us)
+    if cfg.servo_output == 'maestro':
+        from .maestro import MaestroServo
+        backend = MaestroServo(cfg, backend)
+    return backend
 
 
 __all__ = ['Backend', 'BackendError', 'EncoderSample', 'PollResult', 'make_backend']

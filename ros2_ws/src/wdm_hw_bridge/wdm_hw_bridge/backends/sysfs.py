@@ -89,11 +89,16 @@ class SysfsBackend(Backend):
         self._exported = False
         self._stats: Dict[str, int] = {'read_errors': 0, 'write_errors': 0, 'samples': 0}
         self._open = False
+        self._use_pwm = cfg.servo_output == 'backend'    # else the servo is on a Maestro
 
     def open(self, now: float) -> None:
         self._count.open()
         if self._wing is not None:
             self._wing.open()
+        self._open = True
+        if not self._use_pwm:
+            return
+        self._open = False
         if not os.path.isdir(self._chip):
             raise BackendError(f'PWM chip {self._chip} does not exist (check sysfs_root and pwm_chip)')
         try:
@@ -132,7 +137,7 @@ class SysfsBackend(Backend):
         return res
 
     def set_output(self, now: float, pulse_us: Optional[float]) -> None:
-        if not self._open:
+        if not self._open or not self._use_pwm:
             return
         try:
             if pulse_us is None:
@@ -152,7 +157,7 @@ class SysfsBackend(Backend):
             self._duty_ns = None
 
     def close(self) -> None:
-        if self._open:
+        if self._open and self._use_pwm:
             self.set_output(0.0, None)
             if self._exported:
                 try:

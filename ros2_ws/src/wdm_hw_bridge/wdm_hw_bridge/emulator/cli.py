@@ -62,6 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument('--wing', action='store_true', help='a wing encoder is present')
     ap.add_argument('--fault', action='append', default=[], metavar='NAME@T[+V]',
                     help='schedule a fault request at T s, e.g. freeze@2+1.5, drop@0+0.2, disconnect@3+1')
+    ap.add_argument('--maestro', action='store_true',
+                    help='the servo hangs on an emulated Pololu Maestro (pty at ROOT/ttyMaestro0) instead')
+    ap.add_argument('--maestro-timeout-s', type=float, default=0.5, help="the Maestro's serial timeout setting")
     ap.add_argument('--seed', type=int, default=0)
     return ap
 
@@ -103,6 +106,14 @@ def main(argv: Optional[List[str]] = None) -> int:
     root = os.path.abspath(args.root or tempfile.mkdtemp(prefix=f'wdm_emu_{args.mode}_'))
     os.makedirs(root, exist_ok=True)
     dev, where = make_device(args, root)
+    maestro = None
+    if args.maestro:
+        from .maestro import MaestroEmulator
+        params = _bridge_params(args.params_file)
+        maestro = MaestroEmulator(os.path.join(root, 'ttyMaestro0'), int(params['maestro_channel']),
+                                  args.maestro_timeout_s, float(params['servo_neutral_us']))
+        dev.servo_source = maestro
+        where['maestro_port'] = maestro.link
     inclinometer = os.path.join(root, 'inclinometer_deg')
     ctl = os.path.join(root, 'emulator_ctl')
     state_file = os.path.join(root, 'state.json')
@@ -136,6 +147,8 @@ def main(argv: Optional[List[str]] = None) -> int:
                             print(f'emulator: fault {line} at {now:.3f} s', flush=True)
                         except ValueError as exc:
                             print(f'emulator: {exc}', file=sys.stderr, flush=True)
+            if maestro is not None:
+                maestro.step(now)
             dev.step(now)
             pulse = dev.state()['pulse_us']
             if not pulse_log or pulse_log[-1][1] != pulse:
@@ -160,6 +173,8 @@ def main(argv: Optional[List[str]] = None) -> int:
                      phi_deg=math.degrees(dev.rig.phi), faults=dev.faults.log[-5:], pulse_log=pulse_log)
         _write_atomic(state_file, json.dumps(state) + '\n')
         dev.close()
+        if maestro is not None:
+            maestro.close()
     return 0
 
 

@@ -4,7 +4,9 @@
 ``docs/serial_protocol.md``: read host frames, run the failsafe, move the plant
 under the servo's pulse, stream ENCODER frames, send STATUS every 100 ms.  The
 bridge opens ``link`` (a symlink to the pty's slave side, like a udev by-id link);
-a disconnect closes the pty and a new one appears behind the same link.
+a disconnect closes the pty and a new one appears behind the same link.  Unlike a real board
+(which samples in an interrupt), this Python loop can be late on a loaded machine; it then
+sends the missed ENCODER frames (at most 5) stamped with their scheduled times.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ class SerialBoard:
         self.faults = faults
         self.index_angle = index_angle
         self.has_wing = has_wing
+        self.servo_source = None        # an object with .pulse_us (e.g. MaestroEmulator) drives the servo
         self.master: Optional[int] = None
         self.slave: Optional[int] = None
         self.reader = p.FrameReader()
@@ -99,6 +102,8 @@ class SerialBoard:
     def state(self) -> dict:
         """What the board drives now: pulse (us, None = no pulses), failsafe, the rig's angles (deg)."""
         pulse = self.safe_pulse_us if self.failsafe_active else (self.pulse_us if self.enabled else None)
+        if self.servo_source is not None:
+            pulse = self.servo_source.pulse_us
         return {'pulse_us': pulse or None, 'failsafe': self.failsafe_active, 'connected': self.master is not None,
                 'boot_id': self.boot_id, 'frames_sent': self.frames_sent}
 
@@ -185,7 +190,10 @@ class SerialBoard:
             self.failsafe_active = True
             self.error_flags |= 1 << p.ERR_FAILSAFE
             self._send(p.Error(p.ERR_FAILSAFE, 0, self.failsafe_ms), now)
-        if self.failsafe_active:
+        if self.servo_source is not None:       # the servo hangs on another controller (Maestro)
+            if self.servo_source.pulse_us:
+                self.phi_cmd = self.servo.phi(self.servo_source.pulse_us)
+        elif self.failsafe_active:
             if self.safe_pulse_us:
                 self.phi_cmd = self.servo.phi(self.safe_pulse_us)
         elif self.enabled:
@@ -202,13 +210,13 @@ class SerialBoard:
                     and self._prev_theta != theta and self.index_raw is None:
                 self.index_raw = counts
             self._prev_theta = theta
-        if self.period_us and now >= self.next_enc:
+        if self.period_us and self.next_enc < now - 5 * self.period_us * 1e-6:
+            self.next_enc = now - 5 * self.period_us * 1e-6      # more than 5 periods late: resync
+        while self.period_us and now >= self.next_enc:           # catch up, stamped on schedule
             flags = (p.ENC_INDEX_SEEN if self.index_raw is not None else 0) | (p.ENC_WING_VALID if self.has_wing else 0)
-            self._send(p.Encoder(self._board_us(now), _i32(counts), _i32(self.index_raw or 0), flags,
+            self._send(p.Encoder(self._board_us(self.next_enc), _i32(counts), _i32(self.index_raw or 0), flags,
                                  _i32(self.rig.wing_counts()) if self.has_wing else 0), now)
             self.next_enc += self.period_us * 1e-6
-            if self.next_enc < now - 5 * self.period_us * 1e-6:
-                self.next_enc = now
         if now >= self.next_status:
             self._send(self._status(now), now)
             self.next_status = now + STATUS_PERIOD_S

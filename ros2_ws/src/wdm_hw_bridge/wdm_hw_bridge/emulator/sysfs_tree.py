@@ -54,6 +54,7 @@ class SysfsTree:
         self.wing_dir = os.path.join(self.dev, wing_count) if wing_count else None
         self.chip = os.path.join(root, 'class', 'pwm', pwm_chip)
         self.phi_cmd = rig.phi          # the servo holds where it is until pulses come
+        self.servo_source = None        # an object with .pulse_us (e.g. MaestroEmulator) drives the servo
         self.pulse_us: Optional[float] = None
         self._base = self.rig.counts()
         self._counts = self.rig.opts.count_offset   # the counter's value (unwrapped)
@@ -122,6 +123,10 @@ class SysfsTree:
         f = self.faults
         f.tick(now)
         self._pwm()
+        if self.servo_source is not None:
+            self.pulse_us = self.servo_source.pulse_us
+            if self.pulse_us:
+                self.phi_cmd = self.servo.phi(self.pulse_us)
         if f.pending_jump:
             self.rig.jump += f.pending_jump
             f.pending_jump = 0
