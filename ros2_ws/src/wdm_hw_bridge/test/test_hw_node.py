@@ -17,7 +17,7 @@ from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
-from wdm_msgs.msg import EncoderReading, WingCommand
+from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
 
@@ -42,8 +42,9 @@ class Probe:
 
     def __init__(self):
         self.node = rclpy.create_node('hw_probe')
-        self.enc, self.diag = [], []
+        self.enc, self.diag, self.wing = [], [], []
         self.node.create_subscription(EncoderReading, topics.ENCODER, lambda m: self.enc.append(m), topics.rig_qos())
+        self.node.create_subscription(WingAngle, topics.WING_ANGLE, lambda m: self.wing.append(m), topics.rig_qos())
         self.node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: self.diag.append(m), 10)
         self.cmd_pub = self.node.create_publisher(WingCommand, topics.WING_CMD, topics.rig_qos())
         self.clients = {name: self.node.create_client(t, f'/hw_bridge/{name}') for name, t in (
@@ -231,14 +232,17 @@ def test_require_zero_and_encoder_fault_from_ros(rig):
 
 def test_sysfs_frozen_encoder_and_sigint_release(rig):
     start, probe = rig
-    info, bridge = start('sysfs', params=['-p', 'autostart:=true', '-p', 'require_zero:=false',
-                                          '-p', 'frozen_phi_range_deg:=8.0', '-p', 'safe_hold_s:=0.5'])
+    info, bridge = start('sysfs', emu_args=['--wing'],
+                         params=['-p', 'autostart:=true', '-p', 'require_zero:=false', '-p', 'frozen_phi_range_deg:=8.0',
+                                 '-p', 'safe_hold_s:=0.5', '-p', 'wing_counter_count:=count1'])
     assert probe.until(lambda: probe.state() == 'active' and len(probe.enc) > 10, 8.0)
+    assert probe.until(lambda: len(probe.wing) > 10, 2.0)                       # /wdm/wing_angle too
     duty = os.path.join(info['sysfs_root'], 'class/pwm/pwmchip0/pwm0/duty_cycle')
     enable = os.path.join(info['sysfs_root'], 'class/pwm/pwmchip0/pwm0/enable')
     wave = lambda t: 12 * DEG * math.sin(2 * math.pi * 1.0 * t)   # noqa: E731
     probe.spin(0.8, phi=wave)
     assert open(enable).read() == '1' and int(open(duty).read()) != 1500000
+    assert probe.wing[-1].phi == pytest.approx(read_state(info)['phi_deg'] * DEG, abs=2 * DEG)
     request_fault(info, 'freeze 0')
     assert probe.until(lambda: 'frozen' in (probe.diag_value('hw_bridge: encoder', 'fault') or ''), 5.0, phi=wave)
     probe.enc.clear()
@@ -281,3 +285,29 @@ def test_configure_fails_cleanly_without_the_device(tmp_path, ros):
         probe.close()
         assert stop(bridge) == 0
     assert 'serial_port' in bridge.stdout.read()
+
+
+def test_run_emulated_script_and_ctl(tmp_path, ros):
+    """The shell path experiment.sh uses: run_emulated.sh --detach, hw_bridge_ctl, run_emulated.sh stop."""
+    env = child_env(DOMAIN)
+    script = os.path.join(os.path.dirname(executable('hw_bridge')), '..', '..', 'share', 'wdm_hw_bridge',
+                          'scripts', 'run_emulated.sh')
+    root = str(tmp_path / 'emu')
+    out = subprocess.run(['bash', script, 'serial', '--root', root, '--detach'], env=env, capture_output=True,
+                         text=True, timeout=60)
+    try:
+        assert out.returncode == 0, out.stderr
+        assert 'run_emulated: ready mode=serial' in out.stdout
+        ctl = executable('hw_bridge_ctl')
+        state = subprocess.run([ctl, 'state'], env=env, capture_output=True, text=True, timeout=30)
+        assert state.stdout.strip() == 'active'
+        info = {'state': os.path.join(root, 'state.json')}
+        assert read_state(info)['pulse_us'] == NEUTRAL                      # active, no commands: neutral
+        estop = subprocess.run([ctl, 'estop'], env=env, capture_output=True, text=True, timeout=30)
+        assert estop.returncode == 0 and 'e-stop latched' in estop.stdout
+    finally:
+        stopped = subprocess.run(['bash', script, 'stop', root], env=env, capture_output=True, text=True, timeout=60)
+    assert stopped.returncode == 0, stopped.stderr
+    time.sleep(0.2)
+    log = read_state(info)['pulse_log']
+    assert log[-1][1] is None and log[-2][1] == NEUTRAL                    # released through neutral
