@@ -111,7 +111,7 @@ PY
     fi
     start controller wdm_controller adaptive_controller "${CTL_ARGS[@]}"
     T0=$(date +%s.%N)
-    sleep "$DURATION"
+    sleep "$(python3 -c "print(float('$DURATION') + 3.0)")"   # + the controller's start-up before its maneuver clock runs
     WALL=$(python3 -c "import time; print(round(time.time() - $T0, 1))")
     cleanup
     PIDS=()
@@ -133,8 +133,20 @@ elif [ "$NAME" = open_loop_excitation ]; then
 else
     start controller wdm_controller adaptive_controller "${CTL_ARGS[@]}"
 fi
+wait_log() {  # wait_log FILE PATTERN SECONDS: until the node's log says PATTERN (discovery done)
+    local end=$(( $(date +%s) + $3 ))
+    until grep -q "$2" "$1" 2>/dev/null; do
+        [ "$(date +%s)" -lt "$end" ] || { echo "[experiment] warning: no '$2' in $1 after $3 s" >&2; return 0; }
+        sleep 0.1
+    done
+}
 if [ -z "$HARDWARE" ]; then
-    sleep 2   # discovery before the plant's first sample
+    # discovery before the plant's first sample, so no recorder misses the first steps
+    if [ "$NAME" != open_loop_excitation ]; then
+        wait_log "$RUN/logs/state_recorder.log" 'ready' 60
+        [ -x "$REC" ] && wait_log "$RUN/logs/record.log" 'subscribed to /wdm/controller_state' 60
+    fi
+    sleep 1
     T0=$(date +%s.%N)
     set +e
     "$ROOT/scripts/run_node.sh" wdm_plant_sim plant_sim "${PLANT_ARGS[@]}" >"$RUN/logs/plant_sim.log" 2>&1

@@ -63,13 +63,17 @@ def lockstep_run(tmp_path_factory):
     out = tmp_path_factory.mktemp('lockstep')
     env = _env()
     exp = str(CFG / 'delta_adaptive.yaml')
-    logs = {n: open(out / f'{n}.log', 'w') for n in ('ctl', 'rec', 'plant')}
+    logs = {n: open(out / f'{n}.log', 'w', buffering=1) for n in ('ctl', 'rec', 'plant')}
     ctl = subprocess.Popen([str(CTL_EXE), '--ros-args', '--params-file', str(CFG / 'adaptive_controller.yaml'),
                             '--params-file', exp], env=env, stdout=logs['ctl'], stderr=subprocess.STDOUT)
     rec = subprocess.Popen([str(REC_EXE), '--ros-args', '-p', f'out_dir:={out}/csv'], env=env,
                            stdout=logs['rec'], stderr=subprocess.STDOUT)
     try:
-        time.sleep(2.0)
+        end = time.monotonic() + 60.0   # the recorder must see the controller before the plant's first sample
+        while 'ready' not in (out / 'rec.log').read_text() and time.monotonic() < end:
+            time.sleep(0.1)
+        assert 'ready' in (out / 'rec.log').read_text(), 'state_recorder never discovered the controller'
+        time.sleep(0.5)
         t0 = time.monotonic()
         plant = subprocess.run([str(PLANT_EXE), '--ros-args', '--params-file', str(PLANT_CFG), '--params-file', exp,
                                 '-p', f'max_sim_time_s:={DURATION}'], env=env, stdout=logs['plant'],

@@ -1,7 +1,8 @@
 """state_recorder: writes /wdm/controller_state, /wdm/estimates and /wdm/wing_cmd to CSV files (SI units).
 
 Parameter ``out_dir`` (required): writes controller_state.csv, estimates.csv, wing_cmd.csv there, one row
-per message, stamps in ns.  Used by scripts/experiment.sh for the per-cycle summary (the bag from
+per message, stamps in ns.  Logs 'ready: ...' once the three publishers are discovered, so that a script can
+start the lockstep plant only then (no message lost).  Used by scripts/experiment.sh for the per-cycle summary (the bag from
 wdm_bags' record holds everything; these CSVs are a plain-text companion).
 """
 import csv
@@ -41,6 +42,13 @@ class StateRecorder(Node):
         self.create_subscription(ControllerState, topics.CONTROLLER_STATE, self._on_state, qos)
         self.create_subscription(ParameterEstimates, topics.ESTIMATES, self._on_est, qos)
         self.create_subscription(WingCommand, topics.WING_CMD, self._on_cmd, qos)
+        self.ready_timer = self.create_timer(0.1, self._check_ready)
+
+    def _check_ready(self) -> None:
+        """Log 'ready' once the controller's publishers are discovered (scripts wait for it)."""
+        if all(self.count_publishers(t) > 0 for t in (topics.CONTROLLER_STATE, topics.ESTIMATES, topics.WING_CMD)):
+            self.get_logger().info('ready: controller topics discovered')
+            self.ready_timer.cancel()
 
     def _open(self, path, header):
         fh = open(path, 'w', newline='', encoding='utf-8')
