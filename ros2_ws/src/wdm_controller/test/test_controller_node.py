@@ -38,12 +38,19 @@ def test_invalid_config_refuses_to_start_naming_the_parameter(override, param):
 def ros_node():
     import rclpy
     env = _env()
+    saved = os.environ.get('ROS_DOMAIN_ID')
     os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']
     rclpy.init()
     node = rclpy.create_node('test_controller_node')
-    yield node, env
-    node.destroy_node()
-    rclpy.shutdown()
+    try:
+        yield node, env
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+        if saved is None:
+            os.environ.pop('ROS_DOMAIN_ID', None)
+        else:
+            os.environ['ROS_DOMAIN_ID'] = saved
 
 
 def _spin_until(node, cond, timeout):
