@@ -58,3 +58,14 @@ def test_timing_mode_values():
     assert exc.value.param == 'timing_mode'
     with pytest.raises(ConfigError):
         DeadlineLoop(0.0, lambda: None)
+
+
+def test_thread_priority_is_applied_or_explained():
+    with pytest.raises(ConfigError) as exc:
+        DeadlineLoop(0.01, lambda: None, priority=100)
+    assert exc.value.param == 'thread_priority'
+    loop = DeadlineLoop(0.01, lambda: None, priority=10)
+    loop.start()
+    loop.stop()
+    assert loop.priority_note.startswith('SCHED_FIFO priority 10')   # applied, or 'not permitted (...)'
+    assert DeadlineLoop(0.01, lambda: None).priority_note == 'normal scheduling'

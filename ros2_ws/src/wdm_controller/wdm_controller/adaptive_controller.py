@@ -33,6 +33,7 @@ class AdaptiveControllerNode(Node):
         super().__init__('adaptive_controller')
         values = declare_params(self, SPECS)
         self.timing_mode = check_timing_mode(values.pop('timing_mode'))
+        thread_priority = values.pop('thread_priority')
         self.settings = settings_from_params(values)
         self.controller = self.settings.make_controller()
         cfg = self.settings.config
@@ -56,8 +57,9 @@ class AdaptiveControllerNode(Node):
         self.holding = False
         self.loop = None
         if self.settings.trigger == 'timer' and self.timing_mode == 'thread':
-            self.loop = DeadlineLoop(self.period, self._on_timer, ok=self.context.ok)  # bench/, docs/benchmarks.md
-            self.loop.start()
+            self.loop = DeadlineLoop(self.period, self._on_timer, ok=self.context.ok, priority=thread_priority)
+            self.loop.start()   # bench/, docs/benchmarks.md
+            self.get_logger().info(f'control thread: {self.loop.priority_note}')
         elif self.settings.trigger == 'timer':
             self.create_timer(self.period, self._on_timer)
         loaded = self.settings.estimates_file if self.controller.estimates() != self._cold() else ''

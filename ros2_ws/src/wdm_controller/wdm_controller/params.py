@@ -8,6 +8,8 @@ SPECS = [
     ParamSpec('timing_mode', D['timing_mode'], "Timer trigger only: 'executor' = an rclpy timer on the executor; "
               "'thread' = a dedicated thread sleeping to absolute deadlines that steps and publishes "
               "(as ros2_control's controller manager; docs/benchmarks.md compares both)"),
+    ParamSpec('thread_priority', D['thread_priority'], "timing_mode 'thread': SCHED_FIFO priority of the control "
+              "thread, 1..99 (0 = normal scheduling; needs CAP_SYS_NICE or an rtprio limit, else the start-up log says so)", 0, 99),
     ParamSpec('rate_hz', D['rate_hz'], 'Control rate, Hz (the paper: 61.03); also the period T of the '
               'estimator and the Euler updates', 1.0, 2000.0),
     ParamSpec('known_terms', D['known_terms'], "Known-terms parameter file (name in wdm_core/data or a path); "

@@ -327,6 +327,7 @@ def with_overrides(config: ControllerConfig, **changes: Any) -> ControllerConfig
 PARAM_DEFAULTS: dict[str, Any] = {
     'trigger': 'timer',
     'timing_mode': 'executor',   # node only (wdm_controller.deadline_loop); the batch runner ignores it
+    'thread_priority': 0,        # node only: SCHED_FIFO priority of the timing_mode 'thread' loop (0 = off)
     'rate_hz': 61.03,
     'known_terms': 'table2',
     'trajectory': 'baseline',
