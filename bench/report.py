@@ -220,7 +220,20 @@ def findings(r: Dict) -> List[str]:
                     f'(no controller involved) already has p50 {f(hop50)} ms and p99 {f(hop)} ms in the lowest run, '
                     f'and the command needs that hop twice (encoder -> controller -> command) plus the step, so '
                     f'p99 <= 2 ms is below what this shared machine delivers to Python processes. ')
-        out.append(txt)
+        txt2 = ''
+        cands = [m for m in ('sample_rt', 'enc1k_rt') if m in loop]
+        if len(cands) == 2:
+            cpu = {m: loop[m]['cpu_plant_sim_pct'] + loop[m]['cpu_adaptive_controller_pct'] + loop[m]['cpu_record_pct']
+                   for m in cands}
+            best = min(cands, key=lambda m: (loop[m]['enc_to_cmd_latency_p99_ms'], cpu[m]))
+            other = [m for m in cands if m != best][0]
+            txt2 = (f'Choice: **{MODE_LABEL[best]}** - latency p99 {f(loop[best]["enc_to_cmd_latency_p99_ms"])} ms at '
+                    f'{f(cpu[best], 0)} % of a core for plant + controller + recorder, against '
+                    f'{f(loop[other]["enc_to_cmd_latency_p99_ms"])} ms at {f(cpu[other], 0)} % for {MODE_LABEL[other]}.')
+            if best == 'sample_rt':
+                txt2 += (' The period of a sample-triggered loop is the sample stream\'s (on the rig, the encoder '
+                         'board\'s hardware clock); its period error in the table is plant_sim\'s publish timer.')
+        out.append(txt + txt2)
     st = r.get('step')
     if st:
         out.append(f'**Step time (3).** controller.step median {f(st["step_p50_us"], 1)} us '
@@ -276,6 +289,32 @@ METHOD = """\
 - **Comparison**: the batch runner's closed loop written as a rosbag2/MCAP bag with wdm_bags' own writer
   (every rig topic at every step), then the installed `compare` on it, beside reading every message of it.
 
+## Modes measured (the rig runs)
+
+| mode | controller | plant_sim | encoder |
+|---|---|---|---|
+| rclpy timer (executor) | `trigger timer`, `timing_mode executor` (the default) | normal | 61.03 Hz |
+| own thread | `timing_mode thread`: wdm_controller/deadline_loop.py, sleeps to absolute deadlines, steps and publishes from that thread | normal | 61.03 Hz |
+| own thread at FIFO 50 (thread_priority) | as above, `thread_priority 50`: only that thread SCHED_FIFO | normal | 61.03 Hz |
+| own thread, controller process FIFO 50 (chrt) | as above, the whole process under `chrt -f 50` (executor and DDS threads too) | normal | 61.03 Hz |
+| sample-triggered | `trigger sample` in real time | normal | 61.03 Hz |
+| sample-triggered, plant + controller FIFO 50 | as above, under `chrt -f 50` | `chrt -f 50` | 61.03 Hz |
+| encoder 1 kHz, own thread, plant + controller FIFO 50 | `timing_mode thread`, `thread_priority 50`, under `chrt -f 50` | `chrt -f 50`, `publish_rate_hz 1000` | 1 kHz |
+
+The probe runs at SCHED_FIFO 60 (where permitted) so that the instrument is not the slowest reader on the
+loaded machine; the recorder always runs at normal priority.
+
+Why real-time priority matters here, and why a priority on the control thread alone is not enough: on
+this machine the CPUs are busy most of the time (column "machine busy"), so a normal-priority process
+that wakes at its deadline waits in the run queue for a CPU; that wait, not the timer, is the tail of
+every normal-priority figure (the plain loop included). SCHED_FIFO removes the wait (the SCHED_FIFO plain
+loop anchor). But a Python thread must also take the GIL to run: with `thread_priority` alone, the
+control thread wakes on time and then waits for the GIL held by the node's executor thread, which runs
+at normal priority and is itself waiting for a CPU (a priority inversion); the whole process at
+SCHED_FIFO (`chrt -f 50 scripts/run_node.sh wdm_controller adaptive_controller ...`) removes that too.
+On the rig computer this is how the controller should be started (with `thread_priority` for the loop,
+or `chrt` for the node); it needs CAP_SYS_NICE or an rtprio limit (`ulimit -r`, /etc/security/limits.conf).
+
 ## Choices for freshness (2)
 
 With the encoder and the control timer both at 61.03 Hz and not synchronised, the newest sample is up to
@@ -286,7 +325,9 @@ by a 61 Hz timer-driven step on a 61 Hz stream whatever the transport. Two ways 
   or plant_sim's publish timer) instead of the controller's own clock;
 - *a faster encoder stream* (plant_sim `publish_rate_hz: 1000`) with the controller's own 61.03 Hz
   deadline thread: the newest sample is at most 1 ms old plus one hop, the period stays the
-  controller's, at the price of ~16x the encoder traffic (CPU of plant, controller and recorder below).
+  controller's, at the price of ~16x the encoder traffic (CPU of plant, controller and recorder in the
+  table above).
+The choice between them is computed from the measured numbers (Findings above).
 """
 
 
