@@ -71,11 +71,12 @@ for _ in $(seq 1 200); do [ -f "$ROOT/emulator.json" ] && break; kill -0 "$EMU_P
 if [ "$MODE" = serial ]; then
     DEV=(-p "backend:=serial" -p "serial_port:=$ROOT/ttyWDM0")
 else
-    DEV=(-p "backend:=sysfs" -p "sysfs_root:=$ROOT")
+    # the emulated counter is a file the Python emulator rewrites; a stall of it looks like a jump
+    DEV=(-p "backend:=sysfs" -p "sysfs_root:=$ROOT" -p "max_pitch_rate_deg_s:=3000.0")
 fi
-# encoder_stale_s 0.3 (rig default 0.1): the emulator is a Python process on a shared machine and can
+# encoder_stale_s 0.5 (rig default 0.1): the emulator is a Python process on a shared machine and can
 # stall for more than 0.1 s when other processes start; the bridge would latch a stale-data fault.
-hw_bridge --ros-args --params-file "$PARAMS" "${DEV[@]}" -p encoder_stale_s:=0.3 \
+hw_bridge --ros-args --params-file "$PARAMS" "${DEV[@]}" -p encoder_stale_s:=0.5 -p link_timeout_s:=1.0 \
     ${BRIDGE_ARGS[@]+"${BRIDGE_ARGS[@]}"} \
     > "$ROOT/bridge.log" 2>&1 &
 BRIDGE_PID=$!

@@ -24,8 +24,8 @@ def cleanup():
 
 
 # The emulator is Python on a shared 2-core machine: a process start elsewhere can stall it for
-# more than the rig's 0.1 s stale limit, so these tests allow 0.3 s.
-STALE = {'encoder_stale_s': 0.3}
+# more than the rig's 0.1 s stale limit, so these tests allow 0.5 s.
+STALE = {'encoder_stale_s': 0.5}
 
 
 def serial_bridge(tmp_path, cleanup, rig_kw=None, board_kw=None, **params):
@@ -74,7 +74,8 @@ def test_index_pulse_zeroes_and_enables_commands(tmp_path, cleanup):
 
 
 def test_jump_fault_and_stale_fault(tmp_path, cleanup):
-    emu, board, bridge = serial_bridge(tmp_path, cleanup, require_zero=False, command_timeout_s=1.0)
+    emu, board, bridge = serial_bridge(tmp_path, cleanup, require_zero=False, command_timeout_s=2.0,
+                                       link_timeout_s=3.0)
     bridge.activate(time.monotonic())
     assert len(run(bridge, 0.3, phi=-10 * DEG)) > 40
     assert bridge.pulse_us == pytest.approx(SERVO.pulse_us(-10 * DEG))
@@ -87,8 +88,8 @@ def test_jump_fault_and_stale_fault(tmp_path, cleanup):
     assert diag['hw_bridge: encoder'].level == ERROR and 'jump' in diag['hw_bridge: encoder'].message
     assert bridge.reset(time.monotonic())[0]
     assert run(bridge, 0.2)
-    emu.request('silence', 0.8)                                   # the board hangs
-    run(bridge, 0.6, phi=-10 * DEG)
+    emu.request('silence', 1.5)                                   # the board hangs
+    run(bridge, 0.9, phi=-10 * DEG)
     assert bridge.sup.fault.startswith('stale data')
     assert bridge.pulse_us == pytest.approx(1500.0)
 

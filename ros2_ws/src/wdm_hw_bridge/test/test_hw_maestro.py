@@ -40,7 +40,7 @@ def test_bridge_drives_the_servo_through_the_maestro(tmp_path, rig):
     tree, maestro = rig
     cfg = config_from_params({'backend': 'sysfs', 'sysfs_root': str(tmp_path), 'servo_output': 'maestro',
                               'maestro_port': str(tmp_path / 'ttyMaestro0'), 'maestro_channel': 3,
-                              'require_zero': False, 'encoder_stale_s': 0.3})
+                              'require_zero': False, 'encoder_stale_s': 0.5})
     bridge = Bridge(cfg)
     assert isinstance(bridge.backend, MaestroServo)
     bridge.open(time.monotonic())

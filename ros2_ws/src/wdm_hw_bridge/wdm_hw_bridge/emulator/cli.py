@@ -128,8 +128,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     signal.signal(signal.SIGINT, lambda *_: stop.append(1))
     period = 1.0 / args.rate_hz
     t0 = time.monotonic()
+    last_now = 0.0
     next_tick = next_ctl = next_inc = 0.0
     pulse_log: list = []        # the last 20 changes of the servo pulse: (t s, us or None)
+    gaps: list = []             # loop periods since the last state write (s): shows stalls
+    max_gap = 0.0
     try:
         while not stop:
             now = time.monotonic() - t0
@@ -150,6 +153,8 @@ def main(argv: Optional[List[str]] = None) -> int:
             if maestro is not None:
                 maestro.step(now)
             dev.step(now)
+            gaps.append(now - last_now)
+            last_now = now
             pulse = dev.state()['pulse_us']
             if not pulse_log or pulse_log[-1][1] != pulse:
                 pulse_log.append((round(now, 4), pulse))
@@ -157,9 +162,12 @@ def main(argv: Optional[List[str]] = None) -> int:
             if now >= next_inc:
                 next_inc = now + INCLINOMETER_PERIOD_S
                 _write_atomic(inclinometer, f'{math.degrees(dev.rig.theta):.4f}\n')
+                max_gap = max([max_gap] + gaps)
                 state = dict(dev.state(), t=round(now, 4), theta_deg=math.degrees(dev.rig.theta),
                              phi_deg=math.degrees(dev.rig.phi), faults=dev.faults.log[-5:],
-                             pulse_log=pulse_log)
+                             pulse_log=pulse_log, loop_gap_max_s=round(max_gap, 4),
+                             loop_gap_recent_s=round(max(gaps, default=0.0), 4))
+                gaps.clear()
                 _write_atomic(state_file, json.dumps(state) + '\n')
             next_tick += period
             delay = next_tick - (time.monotonic() - t0)
@@ -170,7 +178,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     finally:
         now = time.monotonic() - t0
         state = dict(dev.state(), t=round(now, 4), theta_deg=math.degrees(dev.rig.theta),
-                     phi_deg=math.degrees(dev.rig.phi), faults=dev.faults.log[-5:], pulse_log=pulse_log)
+                     phi_deg=math.degrees(dev.rig.phi), faults=dev.faults.log[-5:], pulse_log=pulse_log,
+                     loop_gap_max_s=round(max([max_gap] + gaps), 4))
         _write_atomic(state_file, json.dumps(state) + '\n')
         dev.close()
         if maestro is not None:

@@ -6,7 +6,7 @@ under the servo's pulse, stream ENCODER frames, send STATUS every 100 ms.  The
 bridge opens ``link`` (a symlink to the pty's slave side, like a udev by-id link);
 a disconnect closes the pty and a new one appears behind the same link.  Unlike a real board
 (which samples in an interrupt), this Python loop can be late on a loaded machine; it then
-sends the missed ENCODER frames (at most 5) stamped with their scheduled times.
+moves the plant to each missed sample time in turn and sends those ENCODER frames (at most 5).
 """
 
 from __future__ import annotations
@@ -172,6 +172,21 @@ class SerialBoard:
             self._send(p.Error(p.ERR_RX_CRC, 0, self.rx_crc_errors & 0xFFFF), now)
 
     # ------------------------------------------------------------- firmware loop
+    def _index(self, counts: int) -> None:
+        if self.index_angle is not None:
+            theta = self.rig.theta
+            if self._prev_theta is not None and self.index_raw is None and self._prev_theta != theta \
+                    and (self._prev_theta - self.index_angle) * (theta - self.index_angle) <= 0:
+                self.index_raw = counts
+            self._prev_theta = theta
+
+    def _sample_and_send(self, t_sample: float, now: float) -> None:
+        counts = self.rig.counts() + self.count_base
+        self._index(counts)
+        flags = (p.ENC_INDEX_SEEN if self.index_raw is not None else 0) | (p.ENC_WING_VALID if self.has_wing else 0)
+        self._send(p.Encoder(self._board_us(t_sample), _i32(counts), _i32(self.index_raw or 0), flags,
+                             _i32(self.rig.wing_counts()) if self.has_wing else 0), now)
+
     def step(self, now: float) -> None:
         f = self.faults
         f.tick(now)
@@ -202,21 +217,14 @@ class SerialBoard:
             self.rig.jump += f.pending_jump
             f.pending_jump = 0
         self.rig.frozen = f.frozen()
-        self.rig.advance(now, self.phi_cmd)
-        counts = self.rig.counts() + self.count_base
-        if self.index_angle is not None:
-            theta = self.rig.theta
-            if self._prev_theta is not None and (self._prev_theta - self.index_angle) * (theta - self.index_angle) <= 0 \
-                    and self._prev_theta != theta and self.index_raw is None:
-                self.index_raw = counts
-            self._prev_theta = theta
         if self.period_us and self.next_enc < now - 5 * self.period_us * 1e-6:
             self.next_enc = now - 5 * self.period_us * 1e-6      # more than 5 periods late: resync
-        while self.period_us and now >= self.next_enc:           # catch up, stamped on schedule
-            flags = (p.ENC_INDEX_SEEN if self.index_raw is not None else 0) | (p.ENC_WING_VALID if self.has_wing else 0)
-            self._send(p.Encoder(self._board_us(self.next_enc), _i32(counts), _i32(self.index_raw or 0), flags,
-                                 _i32(self.rig.wing_counts()) if self.has_wing else 0), now)
+        while self.period_us and now >= self.next_enc:           # catch up: sample the rig on schedule
+            self.rig.advance(self.next_enc, self.phi_cmd)
+            self._sample_and_send(self.next_enc, now)
             self.next_enc += self.period_us * 1e-6
+        self.rig.advance(now, self.phi_cmd)
+        self._index(self.rig.counts() + self.count_base)
         if now >= self.next_status:
             self._send(self._status(now), now)
             self.next_status = now + STATUS_PERIOD_S
