@@ -176,6 +176,10 @@ def summarize(runs: List[Dict]) -> Dict:
 def run(modes: List[str], n_periods: int, repeats: int, work: Path) -> Dict:
     """Every mode ``repeats`` times, interleaved (mode A, B, ..., A, B, ...) so drifts of the shared
     machine's load hit all modes alike; returns {'runs': [...], 'summary': {mode: medians}}."""
+    if subprocess.run(['chrt', '-f', '50', 'true'], capture_output=True).returncode != 0:
+        skipped = [m for m in modes if MODES[m].get('chrt')]
+        log(f'SCHED_FIFO not permitted here (chrt -f 50 failed): skipping {skipped}')
+        modes = [m for m in modes if m not in skipped]
     runs: Dict[str, List[Dict]] = {m: [] for m in modes}
     for rep in range(repeats):
         for mode in modes:

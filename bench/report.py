@@ -251,6 +251,22 @@ def findings(r: Dict) -> List[str]:
 
 
 METHOD = """\
+## Run it
+
+    bash scripts/setup.sh                  # once (README)
+    export ROS_DOMAIN_ID=<yours>           # the nodes run on it (bench.sh picks one in 100..200 if unset)
+    scripts/bench.sh --quick               # ~10 min: 600 periods x 2 per mode, 60 s recording, 5-min bag
+    scripts/bench.sh                       # ~60 min: 3000 periods x 3 per mode, 30-min recording, 30-min bag
+    python bench/report.py bench/results/latest_full.json   # this document again from saved results
+
+Files: bench/run_all.py (the plan of each mode, JSON, table), bench/loop_bench.py (rig runs),
+bench/probe.py (the measuring subscriber), bench/timing_baselines.py (anchors), bench/sim_bench.py
+(step time, simulation speed), bench/ivp_baseline.py (solve_ivp closed loop), bench/rec_bench.py
+(recorder via wdm_bags' bench/bench_record.py, player), bench/analysis_bench.py (30-min bag, compare),
+bench/report.py (this document). Real-time modes use `chrt -f 50` and SCHED_FIFO; where that is not
+permitted the anchors and the probe fall back to normal scheduling (the table says "not permitted") and
+the `chrt` modes are skipped.
+
 ## How it is measured
 
 - **Anchors beside each figure, in the same run.** The plain Python loop sleeping to absolute deadlines
