@@ -73,10 +73,17 @@ if [ "$REALTIME" = 1 ]; then
     CTL_ARGS+=(-p trigger:=timer -p use_sim_time:=false)
 fi
 [ -n "$WARM" ] && CTL_ARGS+=(-p "estimates_file:=$WARM")
+REC="$ROOT/ros2_ws/install/wdm_bags/lib/wdm_bags/record"
+if [ "$REALTIME" = 0 ]; then
+    # lockstep: no step before every recorder listens, so the recordings start at the first step
+    # (state_recorder listens to the controller; the bag recorder to the controller and the plant)
+    N_REC=$([ -x "$REC" ] && echo 2 || echo 1)
+    CTL_ARGS+=(-p "wait_for_subscribers:=$N_REC")
+    PLANT_ARGS+=(-p "wait_for_subscribers:=$N_REC")   # the controller or excitation node + the bag recorder
+fi
 echo "[experiment] $NAME: $CYCLES cycles ($DURATION s sim time), $([ $REALTIME = 1 ] && echo 'real time' || echo lockstep), ROS_DOMAIN_ID=$ROS_DOMAIN_ID -> $RUN"
 
-# ---- recording: the bags dev's recorder when installed, and our CSV recorder (used for the summary)
-REC="$ROOT/ros2_ws/install/wdm_bags/lib/wdm_bags/record"
+# ---- recording: wdm_bags record (the bag) when installed, and the CSV recorder (used for the summary)
 if [ -x "$REC" ]; then
     start record wdm_bags record -o "$RUN/bag" --all --experiment "$NAME" \
         --params-file "$CFG/$NAME.yaml" --params-file "$CFG/adaptive_controller.yaml"

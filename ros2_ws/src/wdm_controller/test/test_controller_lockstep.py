@@ -65,7 +65,8 @@ def lockstep_run(tmp_path_factory):
     exp = str(CFG / 'delta_adaptive.yaml')
     logs = {n: open(out / f'{n}.log', 'w', buffering=1) for n in ('ctl', 'rec', 'plant')}
     ctl = subprocess.Popen([str(CTL_EXE), '--ros-args', '--params-file', str(CFG / 'adaptive_controller.yaml'),
-                            '--params-file', exp], env=env, stdout=logs['ctl'], stderr=subprocess.STDOUT)
+                            '--params-file', exp, '-p', 'wait_for_subscribers:=1'],
+                           env=env, stdout=logs['ctl'], stderr=subprocess.STDOUT)
     rec = subprocess.Popen([str(REC_EXE), '--ros-args', '-p', f'out_dir:={out}/csv'], env=env,
                            stdout=logs['rec'], stderr=subprocess.STDOUT)
     try:
@@ -76,7 +77,8 @@ def lockstep_run(tmp_path_factory):
         time.sleep(0.5)
         t0 = time.monotonic()
         plant = subprocess.run([str(PLANT_EXE), '--ros-args', '--params-file', str(PLANT_CFG), '--params-file', exp,
-                                '-p', f'max_sim_time_s:={DURATION}'], env=env, stdout=logs['plant'],
+                                '-p', f'max_sim_time_s:={DURATION}', '-p', 'wait_for_subscribers:=1'],
+                               env=env, stdout=logs['plant'],
                                stderr=subprocess.STDOUT, timeout=120)
         wall = time.monotonic() - t0
         time.sleep(1.0)

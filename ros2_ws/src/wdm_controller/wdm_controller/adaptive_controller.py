@@ -34,6 +34,7 @@ class AdaptiveControllerNode(Node):
         values = declare_params(self, SPECS)
         self.timing_mode = check_timing_mode(values.pop('timing_mode'))
         thread_priority = values.pop('thread_priority')
+        self.wait_for_subscribers = values.pop('wait_for_subscribers')
         self.settings = settings_from_params(values)
         self.controller = self.settings.make_controller()
         cfg = self.settings.config
@@ -79,6 +80,11 @@ class AdaptiveControllerNode(Node):
         ns = stamp_to_ns(msg.header.stamp)
         self.sample = (ns, float(msg.angle))
         if self.settings.trigger != 'sample':
+            return
+        if self.used_ns is None and min(self.state_pub.get_subscription_count(),
+                                        self.cmd_pub.get_subscription_count()) < self.wait_for_subscribers:
+            self.get_logger().info(f'waiting for {self.wait_for_subscribers} subscriber(s) of '
+                                   f'{topics.CONTROLLER_STATE} and {topics.WING_CMD} before the first step', throttle_duration_sec=2.0)
             return
         if self.used_ns is not None and ns <= self.used_ns:
             if ns == self.used_ns and self.last_cmd is not None:

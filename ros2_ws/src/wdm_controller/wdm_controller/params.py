@@ -47,4 +47,7 @@ SPECS = [
               -90.0, 90.0),
     ParamSpec('stale_periods', D['stale_periods'], 'A sample older than this many periods is stale '
               '(timer trigger): hold safe_phi_deg', 0.5, 1000.0),
+    ParamSpec('wait_for_subscribers', D['wait_for_subscribers'], "trigger 'sample' (lockstep): answer no "
+              'encoder sample until /wdm/controller_state has this many matched subscribers (the recorders), '
+              'so that a recording misses no step; the plant re-sends its first sample meanwhile', 0, 100),
 ]

@@ -328,6 +328,7 @@ PARAM_DEFAULTS: dict[str, Any] = {
     'trigger': 'timer',
     'timing_mode': 'executor',   # node only (wdm_controller.deadline_loop); the batch runner ignores it
     'thread_priority': 0,        # node only: SCHED_FIFO priority of the timing_mode 'thread' loop (0 = off)
+    'wait_for_subscribers': 0,   # node only: lockstep, hold the first step until a recorder listens
     'rate_hz': 61.03,
     'known_terms': 'table2',
     'trajectory': 'baseline',

@@ -49,6 +49,9 @@ SPECS = [
     ParamSpec('step_period_s', DEFAULT_STEP_PERIOD, 'lockstep step period, s', 1e-4, 1.0),
     ParamSpec('max_sim_time_s', 0.0, 'end the run (exit 0) at this sim time, s (0 = unlimited)',
               0.0, 1e7),
+    ParamSpec('wait_for_subscribers', 0, 'lockstep: do not step past the first sample until /wdm/encoder '
+              'has this many matched subscribers (controller + recorders), so no recording misses a step',
+              0, 100),
 ]
 
 
@@ -57,7 +60,9 @@ class PlantSimNode(Node):
 
     def __init__(self):
         super().__init__('plant_sim')
-        self.cfg = plant_sim_config(declare_params(self, SPECS))
+        values = declare_params(self, SPECS)
+        self.wait_for_subscribers = values.pop('wait_for_subscribers')
+        self.cfg = plant_sim_config(values)
         self.plant = build_plant(self.cfg)
         self.phi_cmd = self.plant.last_command  # trim incidence until a command arrives
         self.exit_code = 0
@@ -133,6 +138,10 @@ class PlantSimNode(Node):
             self.get_logger().debug(f'ignoring wing command stamped {stamp_to_ns(msg.header.stamp)} ns '
                                     f'(waiting for {self.stamp_ns} ns)')
             return
+        if self.k == 0 and self.encoder_pub.get_subscription_count() < self.wait_for_subscribers:
+            self.get_logger().info(f'waiting for {self.wait_for_subscribers} subscriber(s) of {ENCODER}',
+                                   throttle_duration_sec=2.0)
+            return  # the first sample is re-sent every 0.5 s; the controller answers it again
         if self.first_timer is not None:
             self.first_timer.cancel()
             self.destroy_timer(self.first_timer)
