@@ -157,9 +157,9 @@ def test_lifecycle_watchdog_estop_and_release(rig):
     assert probe.state() == 'active'
     assert probe.until(lambda: read_state(info).get('pulse_us') == round(pulse_of(-10 * DEG)), 3.0,
                        phi=-10 * DEG)
-    # the angle follows the physical rig (nose up for negative phi)
-    probe.spin(1.0, phi=-10 * DEG)
-    assert probe.enc[-1].angle == pytest.approx(read_state(info)['theta_deg'] * DEG, abs=0.5 * DEG)
+    # the angle follows the physical rig (the state file is written at 20 Hz: 1 deg tolerance)
+    probe.spin(1.5, phi=-10 * DEG)
+    assert probe.enc[-1].angle == pytest.approx(read_state(info)['theta_deg'] * DEG, abs=1.0 * DEG)
     # watchdog: commands stop -> back to neutral within a few periods
     t0 = time.monotonic()
     assert probe.until(lambda: read_state(info).get('pulse_us') == NEUTRAL, 2.0)
@@ -186,7 +186,8 @@ def test_lifecycle_watchdog_estop_and_release(rig):
     probe.enc.clear()
     probe.spin(0.3)
     assert len(probe.enc) > 20
-    # cleanup closes the port; shutdown finalizes; SIGINT ends the process cleanly
+    # cleanup closes the port (an e-stop latched now survives it); shutdown finalizes; SIGINT ends cleanly
+    assert probe.call('e_stop', Trigger.Request()).success
     assert probe.transition(Transition.TRANSITION_CLEANUP)
     probe.enc.clear()
     probe.spin(0.3)
@@ -194,6 +195,8 @@ def test_lifecycle_watchdog_estop_and_release(rig):
     # configure again (the port reopens), then shut down from inactive
     assert probe.transition(Transition.TRANSITION_CONFIGURE)
     assert probe.until(lambda: len(probe.enc) > 20, 5.0)
+    probe.diag.clear()
+    assert probe.until(lambda: probe.diag_value('hw_bridge: servo', 'estop_latched') == 'True', 3.0)
     assert probe.transition(Transition.TRANSITION_INACTIVE_SHUTDOWN)
     assert probe.state() == 'finalized'
     probe.enc.clear()

@@ -9,7 +9,7 @@ error: servo driven to its safe phi, held, then released.  Services ~/e_stop,
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from std_srvs.srv import Trigger
@@ -23,6 +23,7 @@ from wdm_ros.time import to_stamp
 from .backends import BackendError
 from .bridge import Bridge
 from .config import PARAMS, config_from_params
+from .messages import diagnostic_array, reading_msgs
 
 OK = TransitionCallbackReturn.SUCCESS
 FAIL = TransitionCallbackReturn.FAILURE
@@ -42,6 +43,7 @@ class HwBridge(LifecycleNode):
         self._hw_timers = []
         self._hw_pubs = []
         self._last_fault = None
+        self._estop = ''        # an e-stop survives cleanup/configure until reset_estop
         self.create_service(Trigger, '~/e_stop', self._on_estop)
         self.create_service(Trigger, '~/reset_estop', self._on_reset)
         self.create_service(SetZero, '~/set_zero', self._on_set_zero)
@@ -64,6 +66,8 @@ class HwBridge(LifecycleNode):
             self.get_logger().error(f'configure failed: {exc}')
             self.bridge = None
             return FAIL
+        if self._estop:
+            self.bridge.estop(mono(), self._estop)
         self.enc_pub = self.create_publisher(EncoderReading, topics.ENCODER, topics.rig_qos())
         self.wing_pub = self.create_publisher(WingAngle, topics.WING_ANGLE, topics.rig_qos()) \
             if self.bridge.backend.has_wing else None
@@ -120,6 +124,7 @@ class HwBridge(LifecycleNode):
             self.destroy_publisher(pub)
         self._hw_timers, self._hw_pubs = [], []
         if self.bridge is not None:
+            self._estop = self.bridge.sup.estop_reason or ''
             self.bridge.close()
         self.bridge = None
 
@@ -135,13 +140,9 @@ class HwBridge(LifecycleNode):
         now = mono()
         ros_now = self.get_clock().now().nanoseconds * 1e-9
         for r in self.bridge.step(now):
-            stamp = to_stamp(ros_now - (now - r.t))
-            msg = EncoderReading(counts=r.counts, angle=r.theta, counts_per_rev=self.cfg.counts_per_rev)
-            msg.header.stamp, msg.header.frame_id = stamp, 'pitch_axle'
-            self.enc_pub.publish(msg)
-            if self.wing_pub is not None and r.phi is not None:
-                wing = WingAngle(phi=r.phi)
-                wing.header.stamp, wing.header.frame_id = stamp, 'wing_axle'
+            enc, wing = reading_msgs(r, to_stamp(ros_now - (now - r.t)), self.cfg.counts_per_rev)
+            self.enc_pub.publish(enc)
+            if self.wing_pub is not None and wing is not None:
                 self.wing_pub.publish(wing)
         fault = self.bridge.sup.fault
         if fault != self._last_fault:
@@ -159,8 +160,9 @@ class HwBridge(LifecycleNode):
             self.get_logger().warn(f'wing command refused: {reason}', throttle_duration_sec=2.0)
 
     def _on_estop(self, request, response):
+        self._estop = 'e_stop service'
         if self.bridge is not None:
-            self.bridge.estop(mono(), 'e_stop service')
+            self.bridge.estop(mono(), self._estop)
         response.success, response.message = True, 'e-stop latched; servo at safe phi'
         self.get_logger().error('E-STOP latched by service')
         return response
@@ -170,6 +172,7 @@ class HwBridge(LifecycleNode):
             response.success, response.message = False, 'not configured'
         else:
             response.success, response.message = self.bridge.reset(mono())
+            self._estop = '' if response.success else self._estop
         return response
 
     def _on_set_zero(self, request, response):
@@ -182,18 +185,8 @@ class HwBridge(LifecycleNode):
         return response
 
     def _on_diagnostics(self) -> None:
-        arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
-        state = self._state_machine.current_state[1]
         statuses = self.bridge.diagnostics(mono()) if self.bridge is not None else []
-        if not statuses:
-            arr.status.append(DiagnosticStatus(level=DiagnosticStatus.WARN, name='hw_bridge: encoder',
-                                               message=f'lifecycle state {state}', hardware_id='wdm_rig'))
-        for s in statuses:
-            values = [KeyValue(key=k, value=v) for k, v in s.values.items()]
-            values.append(KeyValue(key='lifecycle_state', value=state))
-            arr.status.append(DiagnosticStatus(level=bytes([s.level]), name=s.name, message=s.message,
-                                               hardware_id='wdm_rig', values=values))
+        arr = diagnostic_array(self.get_clock().now().to_msg(), statuses, self._state_machine.current_state[1])
         self.diag_pub.publish(arr)
 
 
