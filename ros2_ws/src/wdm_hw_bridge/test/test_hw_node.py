@@ -157,9 +157,11 @@ def test_lifecycle_watchdog_estop_and_release(rig):
     assert probe.state() == 'active'
     assert probe.until(lambda: read_state(info).get('pulse_us') == round(pulse_of(-10 * DEG)), 3.0,
                        phi=-10 * DEG)
-    # the angle follows the physical rig (the state file is written at 20 Hz: 1 deg tolerance)
+    # the angle follows the physical rig (the rig's angle now lies among the newest readings)
     probe.spin(1.5, phi=-10 * DEG)
-    assert probe.enc[-1].angle == pytest.approx(read_state(info)['theta_deg'] * DEG, abs=1.0 * DEG)
+    theta = read_state(info)['theta_deg'] * DEG
+    recent = [m.angle for m in probe.enc[-75:]]                        # the last 0.3 s of samples
+    assert min(recent) - 0.5 * DEG <= theta <= max(recent) + 0.5 * DEG
     # watchdog: commands stop -> back to neutral within a few periods
     t0 = time.monotonic()
     assert probe.until(lambda: read_state(info).get('pulse_us') == NEUTRAL, 2.0)
