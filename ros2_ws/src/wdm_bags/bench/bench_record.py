@@ -37,7 +37,7 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def one_run(duration: float, encoder_hz: float, out: Path) -> dict:
+def one_run(duration: float, encoder_hz: float, out: Path, depth: int = 50) -> dict:
     record = WS / 'install' / 'wdm_bags' / 'lib' / 'wdm_bags' / 'record'
     bag = out / f'bench_{int(duration)}s_{encoder_hz:g}hz'
     rec = subprocess.Popen([str(record), '-o', str(bag), '--experiment', 'bench_record'],
@@ -45,7 +45,8 @@ def one_run(duration: float, encoder_hz: float, out: Path) -> dict:
     time.sleep(1.0)
     t0 = time.monotonic()
     pub = subprocess.run([sys.executable, '-m', 'wdm_bags.rig_publisher', '--duration',
-                          str(duration), '--encoder-hz', str(encoder_hz)],
+                          str(duration), '--encoder-hz', str(encoder_hz),
+                          '--depth', str(depth)],
                          capture_output=True, text=True, timeout=duration + 120,
                          env=dict(os.environ, PYTHONPATH=str(HERE.parent) + os.pathsep
                                   + os.environ.get('PYTHONPATH', '')))
@@ -71,7 +72,8 @@ def one_run(duration: float, encoder_hz: float, out: Path) -> dict:
                          'duplicates': len(got) - len(unique),
                          'in_order': got == sorted(got)}
     size = sum(p.stat().st_size for p in bag.iterdir())
-    return {'duration_s': duration, 'encoder_hz': encoder_hz, 'wall_s': round(wall, 1),
+    return {'duration_s': duration, 'encoder_hz': encoder_hz, 'pub_depth': depth,
+            'wall_s': round(wall, 1),
             'recorder_rc': rec.returncode, 'recorder_cpu_s': round(cpu, 2),
             'recorder_cpu_percent': round(100 * cpu / max(wall, 1e-9), 1),
             'bag_bytes': size, 'topics': topics}
@@ -81,6 +83,8 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     p.add_argument('--duration', type=float, default=0.0, help='seconds of publishing')
     p.add_argument('--encoder-hz', type=float, default=1000.0)
+    p.add_argument('--pub-depth', type=int, default=50,
+                   help='KEEP_LAST depth of the load publishers (rig QoS: 50)')
     p.add_argument('--quick', action='store_true', help='15 s at 61.03 Hz and 15 s at 1 kHz')
     p.add_argument('--out', help='where the bags go (default: a temporary directory)')
     p.add_argument('--json', help='also write the results here')
@@ -91,10 +95,11 @@ def main() -> int:
         [(args.duration, args.encoder_hz)]
     results, bad = [], False
     for duration, hz in runs:
-        r = one_run(duration, hz, out)
+        r = one_run(duration, hz, out, args.pub_depth)
         results.append(r)
         print(f'\n== {duration:g} s, encoder {hz:g} Hz, other rig topics 61.03 Hz '
-              f'(wall {r["wall_s"]} s, recorder CPU {r["recorder_cpu_percent"]} % of a core, '
+              f'(publisher depth {r["pub_depth"]}, wall {r["wall_s"]} s, '
+              f'recorder CPU {r["recorder_cpu_percent"]} % of a core, '
               f'bag {r["bag_bytes"] / 1e6:.1f} MB, recorder exit {r["recorder_rc"]})')
         print(f'{"topic":<24}{"published":>10}{"recorded":>10}{"missing":>9}{"dups":>6}'
               f'{"order":>7}')

@@ -18,6 +18,7 @@ import heapq
 import json
 import os
 import re
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -303,6 +304,8 @@ class BagWriter:
         self.message_count = 0
         self.flushed_count = 0
         self.failed: Optional[str] = None
+        self._fsync_thread: Optional[threading.Thread] = None
+        self._fsync_error: Optional[OSError] = None
 
     # -- opening ----------------------------------------------------------------------------
     def open(self) -> None:
@@ -366,17 +369,33 @@ class BagWriter:
             self.flush()
 
     def flush(self) -> None:
-        """Close the open chunk, write it out and (by default) fsync the file."""
+        """Close the open chunk and write it out; by default also fsync the file, in a
+        background thread so a slow disk does not stall the caller (skipped while the
+        previous fsync still runs; the next flush covers it)."""
         if self._writer is None or self.failed:
             return
         try:
             self._writer.flush()
-            if self.fsync:
-                os.fsync(self._file.fileno())
+            if self._fsync_error is not None:
+                raise self._fsync_error
+            if self.fsync and not (self._fsync_thread and self._fsync_thread.is_alive()):
+                self._fsync_thread = threading.Thread(target=self._fsync_now, daemon=True)
+                self._fsync_thread.start()
         except OSError as exc:
             self._fail(exc)
         self._last_flush = time.monotonic()
         self.flushed_count = self.message_count
+
+    def _fsync_now(self) -> None:
+        try:
+            os.fsync(self._file.fileno())
+        except (OSError, ValueError) as exc:
+            self._fsync_error = exc if isinstance(exc, OSError) else OSError(str(exc))
+
+    def _join_fsync(self) -> None:
+        if self._fsync_thread is not None:
+            self._fsync_thread.join()
+            self._fsync_thread = None
 
     def _fail(self, exc: OSError) -> None:
         self.failed = _explain(exc, self.mcap_path)
@@ -394,6 +413,7 @@ class BagWriter:
         if self._writer is None:
             return self.bag_dir
         try:
+            self._join_fsync()
             info = self.metadata()
             self._writer.add_metadata('rosbag2', {
                 'serialized_metadata': yamlout.dump(info)})
@@ -410,6 +430,7 @@ class BagWriter:
 
     def abandon(self) -> None:
         """After a failure: close the file without a summary (recover it later)."""
+        self._join_fsync()
         self._writer = None
         if self._file is not None:
             try:

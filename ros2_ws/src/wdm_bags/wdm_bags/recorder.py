@@ -22,7 +22,8 @@ RIG_TYPES = {
     '/clock': ('rosgraph_msgs/msg/Clock', 'volatile'),
 }
 RIG_TOPICS = list(RIG_TYPES)
-SUB_DEPTH = 1000
+SUB_DEPTH = 10000          # 10 s of the encoder at 1 kHz queued in the middleware
+DRAIN_BATCH = 10000
 
 
 def _import_type(msgtype: str):
@@ -132,8 +133,11 @@ class Recorder:
             self.error = str(exc)
             return
         self.channels[topic] = cid
-        self.subs.append(self.node.create_subscription(
-            cls, topic, self._callback(cid), qos, raw=True))
+        holder: Dict = {}
+        sub = self.node.create_subscription(cls, topic, self._callback(cid, cls, holder), qos,
+                                            raw=True)
+        holder['sub'] = sub
+        self.subs.append(sub)
         print(f'record: subscribed to {topic} [{msgtype}]', file=sys.stderr, flush=True)
 
     def _merge_offers(self, topic: str) -> None:
@@ -146,20 +150,33 @@ class Recorder:
             if not info.type_hash:
                 info.type_hash = _hash_str(pub.topic_type_hash)
 
-    def _callback(self, cid: int):
+    def _callback(self, cid: int, cls, holder: Dict):
         writer = self.writer
 
-        def on_message(data, msg_info):
-            if self.error:
-                return
+        def store(data, msg_info) -> bool:
             recv = msg_info.get('received_timestamp', 0) if msg_info else 0
             sent = msg_info.get('source_timestamp', 0) if msg_info else 0
-            if not recv:
-                recv = time.time_ns()
             try:
-                writer.write(cid, recv, data, sent or recv)
+                writer.write(cid, recv or time.time_ns(), data, sent or recv)
             except bf.BagWriteError as exc:
                 self.error = str(exc)
+                return False
+            return True
+
+        def on_message(data, msg_info):
+            # One executor wake-up per message is the expensive part in rclpy; after a stall
+            # (a busy machine, a slow disk) drain what is queued on this subscription
+            # directly, so the recorder catches up fast instead of overflowing its queue.
+            if self.error or not store(data, msg_info):
+                return
+            sub = holder.get('sub')
+            if sub is None:
+                return
+            for _ in range(DRAIN_BATCH):
+                with sub.handle:
+                    taken = sub.handle.take_message(cls, True)
+                if taken is None or not store(taken[0], taken[1]):
+                    return
         return on_message
 
 

@@ -27,12 +27,14 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument('--rate-hz', type=float, default=61.03, help='rate of the other topics')
     p.add_argument('--wait-subscribers', type=float, default=20.0,
                    help='seconds to wait for a subscriber on every topic')
+    p.add_argument('--depth', type=int, default=50,
+                   help='KEEP_LAST depth of the rig publishers (the rig QoS: 50)')
     p.add_argument('--topics', default='encoder,wing_cmd,wing_angle,estimates,controller_state')
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
 
     rclpy.init()
     node = rclpy.create_node('wdm_rig_publisher')
-    rig = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+    rig = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=args.depth,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
     latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
