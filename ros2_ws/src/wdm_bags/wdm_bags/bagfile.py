@@ -589,64 +589,70 @@ class RecoverResult:
     error: str = ''
 
 
-def _salvage(path: Path) -> Tuple[List[Any], bool, str]:
-    """Every complete record of an MCAP file (chunks expanded), and whether it was cut off."""
-    records: List[Any] = []
-    with open(path, 'rb') as handle:
-        reader = StreamReader(handle, skip_magic=False, emit_chunks=True,
-                              validate_crcs=True, record_size_limit=None)
-        try:
-            for record in reader.records:
-                if isinstance(record, Chunk):
-                    # A chunk counts only when it decodes completely (CRC checked).
-                    inner = list(_chunk_records(record))
-                    records.extend(inner)
-                else:
-                    records.append(record)
-        except Exception as exc:  # noqa: BLE001 - any damage ends the readable part
-            return records, True, f'{exc.__class__.__name__}: {exc}'
-    return records, False, ''
-
-
 def _chunk_records(chunk: Chunk) -> List[Any]:
     return breakup_chunk(chunk, validate_crc=True)
+
+
+class _Salvager:
+    """Copies the readable records of a damaged MCAP into a new Writer, one at a time."""
+
+    def __init__(self, writer: Writer) -> None:
+        self.writer = writer
+        self.schemas: Dict[int, Schema] = {}
+        self.schema_map: Dict[int, int] = {}
+        self.channel_map: Dict[int, int] = {}
+        self.topics: Dict[int, TopicInfo] = {}
+        self.custom: Dict[str, str] = {}
+        self.start: Optional[int] = None
+        self.end = 0
+        self.count = 0
+
+    def add(self, rec: Any) -> None:
+        w = self.writer
+        if isinstance(rec, Schema) and rec.id not in self.schema_map:
+            self.schemas[rec.id] = rec
+            self.schema_map[rec.id] = w.register_schema(rec.name, rec.encoding, bytes(rec.data))
+        elif isinstance(rec, Channel) and rec.id not in self.channel_map:
+            self.channel_map[rec.id] = w.register_channel(
+                rec.topic, rec.message_encoding, self.schema_map.get(rec.schema_id, 0),
+                dict(rec.metadata))
+            schema = self.schemas.get(rec.schema_id)
+            self.topics[rec.id] = TopicInfo(
+                name=rec.topic, msgtype=normalize_type(schema.name) if schema else '',
+                qos=parse_qos(rec.metadata.get('offered_qos_profiles', '')),
+                type_hash=rec.metadata.get('topic_type_hash', ''),
+                serialization_format=rec.message_encoding)
+        elif isinstance(rec, Message) and rec.channel_id in self.channel_map:
+            w.add_message(self.channel_map[rec.channel_id], rec.log_time, bytes(rec.data),
+                          rec.publish_time, rec.sequence)
+            self.topics[rec.channel_id].message_count += 1
+            self.count += 1
+            self.start = rec.log_time if self.start is None else min(self.start, rec.log_time)
+            self.end = max(self.end, rec.log_time)
+        elif isinstance(rec, Metadata) and rec.name == RUN_CONFIG_RECORD:
+            self.custom.update(rec.metadata)
+            w.add_metadata(rec.name, dict(rec.metadata))
+        elif isinstance(rec, Attachment):
+            w.add_attachment(rec.create_time, rec.log_time, rec.name, rec.media_type,
+                             bytes(rec.data))
 
 
 def recover_bag(bag_dir: Path, keep_original: bool = False,
                 out_dir: Optional[Path] = None) -> RecoverResult:
     """Rebuild an indexed MCAP and metadata.yaml for a bag whose recorder was killed.
 
-    Reads every complete record of each .mcap in ``bag_dir`` (the file may end in the
-    middle of a record), writes them to a new file next to it and renames it over the
-    original (kept as ``*.mcap.orig`` with ``keep_original``).  With ``out_dir`` (e.g. when
-    the original's disk is full) the recovered bag goes to that new directory instead and
-    the original stays untouched.  Raises FileNotFoundError / OSError.
+    Streams every complete record of the bag's .mcap (the file may end in the middle of a
+    record; a chunk counts only when it decodes completely and its CRC matches) into a new
+    file next to it and renames that over the original (kept as ``*.mcap.orig`` with
+    ``keep_original``).  With ``out_dir`` (e.g. when the original's disk is full) the
+    recovered bag goes to that new directory instead and the original stays untouched.
+    Memory use does not grow with the bag.  Raises FileNotFoundError / OSError.
     """
     bag_dir = Path(bag_dir)
     candidates = sorted(p for p in bag_dir.glob('*.mcap'))
     if not candidates:
         raise FileNotFoundError(f'{bag_dir}: no .mcap file to recover')
     src = candidates[0]
-    records, truncated, error = _salvage(src)
-    schemas: Dict[int, Schema] = {}
-    channels: Dict[int, Channel] = {}
-    messages: List[Message] = []
-    metadata: List[Metadata] = []
-    attachments: List[Attachment] = []
-    for rec in records:
-        if isinstance(rec, Schema):
-            schemas[rec.id] = rec
-        elif isinstance(rec, Channel):
-            channels[rec.id] = rec
-        elif isinstance(rec, Message):
-            messages.append(rec)
-        elif isinstance(rec, Metadata):
-            metadata.append(rec)
-        elif isinstance(rec, Attachment):
-            attachments.append(rec)
-    messages = [m for m in messages if m.channel_id in channels]
-    messages.sort(key=lambda m: m.log_time)
-
     if out_dir is not None:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=False)
@@ -654,41 +660,24 @@ def recover_bag(bag_dir: Path, keep_original: bool = False,
     else:
         dst = src
     tmp = dst.with_suffix('.mcap.recovering')
+    truncated, error = False, ''
     with open(tmp, 'wb') as handle:
         writer = Writer(handle, compression=CompressionType.ZSTD)
         writer.start(profile='ros2', library=LIBRARY + ' (recovered)')
-        custom: Dict[str, str] = {}
-        for rec in metadata:
-            if rec.name == RUN_CONFIG_RECORD:
-                custom.update(rec.metadata)
-                writer.add_metadata(rec.name, dict(rec.metadata))
-        for att in attachments:
-            writer.add_attachment(att.create_time, att.log_time, att.name, att.media_type,
-                                  bytes(att.data))
-        schema_map: Dict[int, int] = {}
-        for sid, schema in schemas.items():
-            schema_map[sid] = writer.register_schema(schema.name, schema.encoding,
-                                                     bytes(schema.data))
-        channel_map: Dict[int, int] = {}
-        topics: Dict[int, TopicInfo] = {}
-        for cid, ch in channels.items():
-            channel_map[cid] = writer.register_channel(ch.topic, ch.message_encoding,
-                                                       schema_map.get(ch.schema_id, 0),
-                                                       dict(ch.metadata))
-            schema = schemas.get(ch.schema_id)
-            topics[cid] = TopicInfo(
-                name=ch.topic, msgtype=normalize_type(schema.name) if schema else '',
-                qos=parse_qos(ch.metadata.get('offered_qos_profiles', '')),
-                type_hash=ch.metadata.get('topic_type_hash', ''),
-                serialization_format=ch.message_encoding)
-        for msg in messages:
-            writer.add_message(channel_map[msg.channel_id], msg.log_time, bytes(msg.data),
-                               msg.publish_time, msg.sequence)
-            topics[msg.channel_id].message_count += 1
-        start = messages[0].log_time if messages else 0
-        end = messages[-1].log_time if messages else 0
-        files = [(dst.name, start, end - start, len(messages))]
-        info = build_metadata(files, list(topics.values()), custom)
+        salvager = _Salvager(writer)
+        with open(src, 'rb') as source:
+            reader = StreamReader(source, skip_magic=False, emit_chunks=True,
+                                  validate_crcs=True, record_size_limit=None)
+            try:
+                for record in reader.records:
+                    items = _chunk_records(record) if isinstance(record, Chunk) else [record]
+                    for rec in items:
+                        salvager.add(rec)
+            except Exception as exc:  # noqa: BLE001 - any damage ends the readable part
+                truncated, error = True, f'{exc.__class__.__name__}: {exc}'
+        start = salvager.start or 0
+        files = [(dst.name, start, max(0, salvager.end - start), salvager.count)]
+        info = build_metadata(files, list(salvager.topics.values()), salvager.custom)
         writer.add_metadata('rosbag2', {'serialized_metadata': yamlout.dump(info)})
         writer.finish()
         handle.flush()
@@ -697,5 +686,6 @@ def recover_bag(bag_dir: Path, keep_original: bool = False,
         os.replace(src, src.with_suffix('.mcap.orig'))
     os.replace(tmp, dst)
     write_metadata_yaml(dst.parent, info)
-    return RecoverResult(dst.parent, dst, len(messages),
-                         {t.name: t.message_count for t in topics.values()}, truncated, error)
+    return RecoverResult(dst.parent, dst, salvager.count,
+                         {t.name: t.message_count for t in salvager.topics.values()},
+                         truncated, error)
