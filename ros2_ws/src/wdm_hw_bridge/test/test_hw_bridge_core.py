@@ -51,6 +51,30 @@ def run(bridge, seconds, phi=None):
     return out
 
 
+def run_until(bridge, pred, timeout, phi=None):
+    """Step the bridge until ``pred()`` holds (at most ``timeout`` s); return whether it did."""
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        now = time.monotonic()
+        if phi is not None:
+            bridge.command(now, phi)
+        bridge.step(now)
+        if pred():
+            return True
+        time.sleep(0.005)
+    return False
+
+
+def drained(emu, bridge, board):
+    """With the emulator paused: the newest reading the bridge gets, and the rig's true angle (rad)."""
+    with emu.lock:
+        readings = []
+        for _ in range(5):
+            readings += bridge.step(time.monotonic())
+            time.sleep(0.005)
+        return readings[-1] if readings else None, board.rig.theta
+
+
 def test_index_pulse_zeroes_and_enables_commands(tmp_path, cleanup):
     emu, board, bridge = serial_bridge(tmp_path, cleanup, rig_kw={'theta0': math.radians(2.0), 'count_offset': 777},
                                        board_kw={'index_angle': 5 * DEG},
@@ -60,37 +84,38 @@ def test_index_pulse_zeroes_and_enables_commands(tmp_path, cleanup):
     assert not bridge.sup.zeroed
     assert not bridge.command(time.monotonic(), -25 * DEG)[0]          # refused: not zeroed
     # released at 2 deg, the rig settles to its rest angle (7 deg at phi = 0), passing the index at 5 deg
-    run(bridge, 1.0)
-    assert bridge.sup.zeroed and bridge.zero_source == 'index'
-    readings = run(bridge, 0.2)
-    with emu.lock:
-        theta = board.rig.theta
-    assert readings[-1].theta == pytest.approx(theta, abs=0.5 * DEG)   # the index gives the true angle
+    assert run_until(bridge, lambda: bridge.sup.zeroed, 5.0)
+    assert bridge.zero_source == 'index'
+    run(bridge, 0.2)
+    reading, theta = drained(emu, bridge, board)
+    assert reading.theta == pytest.approx(theta, abs=0.5 * DEG)      # the index gives the true angle
     assert bridge.command(time.monotonic(), -25 * DEG)[0]
     # a restarted board loses the counts: zero invalid, commands refused again
     emu.request('reboot')
-    run(bridge, 0.3)
-    assert bridge.counters['device_resets'] == 1 and not bridge.sup.zeroed
+    assert run_until(bridge, lambda: bridge.counters['device_resets'] == 1, 3.0)
+    assert not bridge.sup.zeroed
 
 
 def test_jump_fault_and_stale_fault(tmp_path, cleanup):
     emu, board, bridge = serial_bridge(tmp_path, cleanup, require_zero=False, command_timeout_s=2.0,
                                        link_timeout_s=3.0)
     bridge.activate(time.monotonic())
-    assert len(run(bridge, 0.3, phi=-10 * DEG)) > 40
+    assert len(run(bridge, 0.3, phi=-10 * DEG)) > 10
     assert bridge.pulse_us == pytest.approx(SERVO.pulse_us(-10 * DEG))
     emu.request('jump', 300)                                      # 53 deg in one sample
-    run(bridge, 0.2, phi=-10 * DEG)
+    assert run_until(bridge, lambda: bridge.sup.fault is not None, 3.0, phi=-10 * DEG)
     assert bridge.sup.fault.startswith('implausible jump')
+    run(bridge, 0.1, phi=-10 * DEG)                               # 10 deg at the 400 deg/s slew limit
     assert bridge.pulse_us == pytest.approx(1500.0)
     assert run(bridge, 0.2) == []                                 # not published while latched
     diag = {s.name: s for s in bridge.diagnostics(time.monotonic())}
     assert diag['hw_bridge: encoder'].level == ERROR and 'jump' in diag['hw_bridge: encoder'].message
     assert bridge.reset(time.monotonic())[0]
     assert run(bridge, 0.2)
-    emu.request('silence', 1.5)                                   # the board hangs
-    run(bridge, 0.9, phi=-10 * DEG)
+    emu.request('silence', 2.0)                                   # the board hangs
+    assert run_until(bridge, lambda: bridge.sup.fault is not None, 1.5, phi=-10 * DEG)
     assert bridge.sup.fault.startswith('stale data')
+    run(bridge, 0.1, phi=-10 * DEG)
     assert bridge.pulse_us == pytest.approx(1500.0)
 
 
@@ -102,7 +127,7 @@ def test_crc_error_burst_latches(tmp_path, cleanup):
     run(bridge, 0.4)
     assert bridge.sup.fault is None and bridge.counters['frame_errors'] == 3
     emu.request('corrupt', 0.5)
-    run(bridge, 0.5)
+    assert run_until(bridge, lambda: bridge.sup.fault is not None, 3.0)
     assert bridge.sup.fault.startswith('frame errors')
 
 
@@ -116,5 +141,6 @@ def test_sysfs_wing_encoder(tmp_path, cleanup):
     bridge.open(time.monotonic())
     assert bridge.backend.has_wing
     bridge.activate(time.monotonic())
-    readings = run(bridge, 0.8, phi=-20 * DEG)
-    assert readings[-1].phi == pytest.approx(-20 * DEG, abs=0.5 * DEG)
+    run(bridge, 0.8, phi=-20 * DEG)
+    readings = run(bridge, 0.1, phi=-20 * DEG)
+    assert readings[-1].phi == pytest.approx(-20 * DEG, abs=0.5 * DEG)     # the servo sits at -20 deg

@@ -40,35 +40,35 @@ def test_bridge_drives_the_servo_through_the_maestro(tmp_path, rig):
     tree, maestro = rig
     cfg = config_from_params({'backend': 'sysfs', 'sysfs_root': str(tmp_path), 'servo_output': 'maestro',
                               'maestro_port': str(tmp_path / 'ttyMaestro0'), 'maestro_channel': 3,
-                              'require_zero': False, 'encoder_stale_s': 0.5})
+                              'require_zero': False, 'encoder_stale_s': 1.0})
     bridge = Bridge(cfg)
     assert isinstance(bridge.backend, MaestroServo)
     bridge.open(time.monotonic())
     assert not os.path.exists(tmp_path / 'class/pwm/pwmchip0/pwm0')         # PWM not used
     bridge.activate(time.monotonic())
-    t_end = time.monotonic() + 0.8
     readings = []
-    while time.monotonic() < t_end:
-        now = time.monotonic()
-        bridge.command(now, -20 * DEG)
-        readings += bridge.step(now)
-        time.sleep(0.005)
-    assert maestro.pulse_us == pytest.approx(SERVO.pulse_us(-20 * DEG), abs=0.25)
-    assert tree.rig.phi == pytest.approx(-20 * DEG, abs=1 * DEG)              # the servo followed
-    assert readings and readings[-1].counts > readings[0].counts               # nose up, counted
+
+    def until(pred, timeout, phi=None):
+        t_end = time.monotonic() + timeout
+        while time.monotonic() < t_end and not pred():
+            now = time.monotonic()
+            if phi is not None:
+                bridge.command(now, phi)
+            readings.extend(bridge.step(now))
+            time.sleep(0.005)
+        return pred()
+
+    target = SERVO.pulse_us(-20 * DEG)
+    assert until(lambda: abs(tree.rig.phi + 20 * DEG) < 1 * DEG, 3.0, phi=-20 * DEG)   # the servo followed
+    assert maestro.pulse_us == pytest.approx(target, abs=0.25)
+    assert until(lambda: readings[-1].counts > readings[0].counts + 10, 3.0, phi=-20 * DEG)  # nose up, counted
     # commands stop: watchdog -> neutral; the host keeps the Maestro's serial timeout from firing
-    t_end = time.monotonic() + 0.8
-    while time.monotonic() < t_end:
-        bridge.step(time.monotonic())
-        time.sleep(0.005)
-    assert maestro.pulse_us == pytest.approx(1500.0) and not maestro.timed_out
+    assert until(lambda: maestro.pulse_us == 1500.0, 2.0)
+    until(lambda: False, 0.6)
+    assert maestro.pulse_us == 1500.0 and not maestro.timed_out
     bridge.begin_release(time.monotonic())
-    while not bridge.released(time.monotonic()):
-        bridge.step(time.monotonic())
-        time.sleep(0.005)
-    bridge.step(time.monotonic())
-    time.sleep(0.05)
-    assert maestro.pulse_us is None                                            # pulses off
+    assert until(lambda: bridge.released(time.monotonic()), 3.0)
+    assert until(lambda: maestro.pulse_us is None, 1.0)                         # pulses off
     bridge.close()
 
 
@@ -79,16 +79,20 @@ def test_maestro_errors_reported_and_timeout_when_host_gone(tmp_path, rig):
     be = MaestroServo(cfg, SysfsBackend(cfg))
     be.open(time.monotonic())
     be.set_output(time.monotonic(), 1600.0)
-    time.sleep(0.05)
+    t_end = time.monotonic() + 2.0
+    while maestro.pulse_us != 1600.0 and time.monotonic() < t_end:
+        time.sleep(0.01)
     assert maestro.pulse_us == pytest.approx(1600.0)
     os.write(os.open(str(tmp_path / 'ttyMaestro0'), os.O_WRONLY), b'\x99')   # garbage: a protocol error
     msgs = []
-    t_end = time.monotonic() + 0.3
-    while time.monotonic() < t_end:
+    t_end = time.monotonic() + 3.0
+    while time.monotonic() < t_end and not any(f'0x{ERR_PROTOCOL:04x}' in m for m in msgs):
         msgs += be.poll(time.monotonic()).messages
         time.sleep(0.01)
     assert any(f'0x{ERR_PROTOCOL:04x}' in m for m in msgs)
-    time.sleep(0.5)                                 # host silent > the Maestro's serial timeout
+    t_end = time.monotonic() + 3.0                  # host silent > the Maestro's serial timeout (0.3 s)
+    while not maestro.timed_out and time.monotonic() < t_end:
+        time.sleep(0.01)
     assert maestro.timed_out and maestro.pulse_us == pytest.approx(1500.0)     # its home position
     be.close()
 

@@ -51,7 +51,9 @@ def test_open_sets_function_exports_pwm_and_drives_servo(tmp_path, cleanup):
     be.set_output(time.monotonic(), None)
     assert (pwm / 'enable').read_text() == '0'
     be.close()
-    time.sleep(0.05)
+    t_end = time.monotonic() + 2.0
+    while pwm.exists() and time.monotonic() < t_end:
+        time.sleep(0.01)
     assert not pwm.exists()                                                 # unexported
 
 

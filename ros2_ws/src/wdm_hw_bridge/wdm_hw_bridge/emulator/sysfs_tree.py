@@ -21,6 +21,7 @@ from ..mapping import ServoMap
 from .faults import Faults
 from .rig import Rig
 
+KERNEL_POLL_S = 0.005
 FUNCTIONS = ('increase', 'decrease', 'pulse-direction', 'quadrature x1 a', 'quadrature x1 b',
              'quadrature x2 a', 'quadrature x2 b', 'quadrature x4')
 
@@ -60,6 +61,9 @@ class SysfsTree:
         self._counts = self.rig.opts.count_offset   # the counter's value (unwrapped)
         self._last_written: Optional[str] = None
         self.reads_corrupted = 0
+        self._next_kernel = 0.0
+        self._function = function
+        self._enabled = False
         os.makedirs(self.dev, exist_ok=True)
         _write(os.path.join(self.dev, 'name'), 'wdm-emulated-qep')
         self._make_count(self.count_dir, function)
@@ -122,7 +126,11 @@ class SysfsTree:
     def step(self, now: float) -> None:
         f = self.faults
         f.tick(now)
-        self._pwm()
+        if now >= self._next_kernel:     # PWM and counter settings: a servo takes a new pulse once a
+            self._next_kernel = now + KERNEL_POLL_S   # 20 ms frame anyway, so 5 ms polling is plenty
+            self._pwm()
+            self._function = _read(os.path.join(self.count_dir, 'function'))
+            self._enabled = _read(os.path.join(self.count_dir, 'enable')) == '1'
         if self.servo_source is not None:
             self.pulse_us = self.servo_source.pulse_us
             if self.pulse_us:
@@ -139,9 +147,7 @@ class SysfsTree:
                 self._last_written = None
             return
         counts_now = self.rig.counts()
-        function = _read(os.path.join(self.count_dir, 'function'))
-        enabled = _read(os.path.join(self.count_dir, 'enable')) == '1'
-        if enabled and function == 'quadrature x4':
+        if self._enabled and self._function == 'quadrature x4':
             self._counts += counts_now - self._base
         self._base = counts_now
         text = str(self._counts % (self.ceiling + 1))
