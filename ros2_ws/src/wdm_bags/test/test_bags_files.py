@@ -285,7 +285,8 @@ def test_compare_runs_without_ros(tmp_path, py):
            if not k.startswith(('AMENT', 'COLCON', 'ROS_', 'RMW', 'CMAKE', 'PYTHONPATH'))}
     code = ('import sys; sys.path.insert(0, %r); from wdm_bags import compare; '
             'rc = compare.main([%r, "--out", %r, "--no-progress"]); '
-            'bad = [m for m in sys.modules if m.split(".")[0] in ("rclpy", "wdm_msgs", "rosidl_runtime_py")]; '
+            'bad = [m for m in sys.modules '
+            'if m.split(".")[0] in ("rclpy", "wdm_msgs", "rosidl_runtime_py")]; '
             'print("ros modules:", bad); sys.exit(rc or (3 if bad else 0))'
             % (str(PKG_SRC), str(bag), str(tmp_path / 'out')))
     proc = subprocess.run([py, '-c', code], env=env, capture_output=True, text=True, timeout=120)

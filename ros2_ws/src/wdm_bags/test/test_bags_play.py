@@ -129,7 +129,8 @@ def test_player_plays_rosbag2_reference_bag(exe, ros_env, rclpy_context):
     from std_msgs.msg import String
     listener = Listener(rclpy_context, [('/topic', String)])
     try:
-        res = _play(exe, ros_env, REFERENCE / 'talker', '--topics', '/topic', '--wait-subscribers', '10',
+        res = _play(exe, ros_env, REFERENCE / 'talker', '--topics', '/topic',
+                    '--wait-subscribers', '10',
                     '--delay', '0.3', '--rate', '4')
         time.sleep(0.5)
     finally:

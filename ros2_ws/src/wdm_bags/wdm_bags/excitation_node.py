@@ -28,7 +28,8 @@ SPECS = [
     ParamSpec('phases_deg', [0.0, 60.0, 150.0], 'phase of each sine (deg); [] = all 0'),
     ParamSpec('duration_s', 30.0, 'length of the excitation (s); the node then exits', 0.1, 3600.0),
     ParamSpec('ramp_s', 2.0, 'raised-cosine fade in/out (s)', 0.0, 600.0),
-    ParamSpec('trigger', 'timer', "'timer' (real time, rate_hz) or 'sample' (one per encoder sample)"),
+    ParamSpec('trigger', 'timer',
+              "'timer' (real time, rate_hz) or 'sample' (one per encoder sample)"),
     ParamSpec('rate_hz', 61.03, 'command rate in timer mode (Hz)', 1.0, 1000.0),
     ParamSpec('min_subscribers', 1, 'start only once /wdm/wing_cmd has this many subscribers '
               '(plant or servo bridge, + 1 for a recorder), so no command goes unrecorded',

@@ -2,8 +2,9 @@
 
 Takes phi(t) from /wdm/wing_angle (WingAngle.phi) and the measured Theta(t) from
 /wdm/encoder (EncoderReading.angle), simulates Eq. (2) (``wdm_core.model.f``) with the recorded
-phi interpolated linearly between its samples (``--phi-hold zoh``: held), fixed-step RK4, compares the simulated
-measured angle theta_sim + angle_offset at the encoder's sample times, and fits
+phi interpolated linearly between its samples (``--phi-hold zoh``: held), fixed-step RK4,
+compares the simulated measured angle theta_sim + angle_offset at the encoder's sample
+times, and fits
 damping_scale and angle_offset (plus any ``--fit`` PlantParams field) by least squares.
 Prints the fitted values and the RMS error before and after; ``--out DIR`` adds a plot
 (experiment solid, simulation dashed) and ``validation.json``.  Runs without ROS.
