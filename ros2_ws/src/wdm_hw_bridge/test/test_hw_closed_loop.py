@@ -125,19 +125,19 @@ def test_closed_loop_through_the_bridge_tracks_the_maneuver(tmp_path):
         print(f'first run disturbed ({why}): running again')
         (tmp_path / 'b').mkdir()
         states, emu_state, log = run_loop(tmp_path / 'b')
-        print(f'second run: {disturbed(states, emu_state, log) or "undisturbed"}')
+        why = disturbed(states, emu_state, log)
+        print(f'second run: {why or "undisturbed"}')
     steps = [s for s in states if not math.isnan(s.xi)]      # control steps (not safe holds)
-    assert steps, 'no control step'
+    assert steps, f'no control step ({why or "undisturbed"})'
     t0 = steps[0].header.stamp.sec + steps[0].header.stamp.nanosec * 1e-9
     window = [s for s in steps if WINDOW[0] <= s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 - t0 < WINDOW[1]
               and s.maneuver_cycle == 0]
-    assert len(window) > 0.75 * 61.03 * (WINDOW[1] - WINDOW[0]), \
-        f"{len(window)} steps (emulator loop gap max {emu_state.get('loop_gap_max_s')} s)"
+    assert len(window) > 0.75 * 61.03 * (WINDOW[1] - WINDOW[0]), f'{len(window)} steps ({why or "undisturbed"})'
     err = rms([s.e for s in window])
     ref_err, spread = batch_reference()
     print(f'through the bridge: rms e = {math.degrees(err):.3f} deg over {len(window)} steps; '
           f'batch (lockstep, no bridge): {math.degrees(ref_err):.3f} deg; theta_d spread {math.degrees(spread):.2f} deg')
     assert spread > math.radians(5.0)                                          # a real maneuver
-    assert err < 0.3 * spread                                                  # it tracks it
-    assert err < 1.5 * ref_err + math.radians(0.5)                             # about as well as without hardware
+    assert err < 0.3 * spread, why                                             # it tracks it
+    assert err < 1.5 * ref_err + math.radians(0.5), why                        # about as well as without hardware
     assert math.isfinite(emu_state['theta_deg'])
