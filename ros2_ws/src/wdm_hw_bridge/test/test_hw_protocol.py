@@ -1,5 +1,6 @@
 """Protocol: CRC-16/CCITT-FALSE, COBS, message round trips, framing errors, sequence gaps, board clock."""
 
+import os
 import random
 
 import pytest
@@ -111,3 +112,33 @@ def test_board_clock_unwraps_and_takes_lowest_delay():
             assert t - t_prev == pytest.approx(0.01, abs=2e-3)
         t_prev = t
     assert t_prev == pytest.approx(host0 + 199 * 0.01 + 0.0005, abs=3e-4)
+
+
+DOC = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', '..', '..', 'docs', 'serial_protocol.md')
+VECTORS = {   # the rows of the spec's test-vector table, by their first column
+    'SET_PULSE 1500 us, on': (p.SetPulse(1500, True), 5),
+    'HEARTBEAT 0': (p.Heartbeat(0), 0),
+    'SET_FAILSAFE 250 ms, 1500 us': (p.SetFailsafe(250, 1500), 1),
+    'SET_STREAM 4000 us': (p.SetStream(4000), 2),
+    'HELLO': (p.Hello(), 3),
+    'ACK (SET_FAILSAFE, seq 1)': (p.Ack(p.SET_FAILSAFE, 1), 4),
+    'ENCODER t=1 s, counts -1234': (p.Encoder(1_000_000, -1234, 0, 0, 0), 17),
+    'STATUS t=2 s, 1500 us, flags 0x05, 250 ms, boot_id 0x12345678': (p.Status(2_000_000, 1500, 0x05, 250, 0, 0, 0,
+                                                                                0x12345678), 9),
+}
+
+
+@pytest.mark.skipif(not os.path.exists(DOC), reason='docs/serial_protocol.md not in this checkout')
+def test_spec_test_vectors_match_the_code():
+    rows = {}
+    for line in open(DOC, encoding='utf-8'):
+        cells = [c.strip() for c in line.strip().strip('|').split('|')]
+        if len(cells) == 4 and cells[0] in VECTORS:
+            rows[cells[0]] = (int(cells[1]), bytes.fromhex(cells[2].strip('`')), bytes.fromhex(cells[3].strip('`')))
+    assert set(rows) == set(VECTORS)
+    for name, (msg, seq) in VECTORS.items():
+        doc_seq, packet, wire = rows[name]
+        assert doc_seq == seq, name
+        assert p.encode(msg, seq) == wire, name
+        assert p.cobs_decode(wire[:-1]) == packet, name
+        assert p.decode(wire[:-1]) == (seq, msg), name
