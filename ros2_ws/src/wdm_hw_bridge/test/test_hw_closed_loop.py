@@ -51,9 +51,10 @@ def run_loop(root):
     domain = pick_domain_id()
     env = child_env(domain)
     procs = []
-    rclpy.init(domain_id=domain)
-    node = rclpy.create_node('hw_loop_probe')
-    ex = SingleThreadedExecutor()
+    ctx = rclpy.Context()            # our own context: independent of other packages' tests
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node('hw_loop_probe', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     states = []
     node.create_subscription(ControllerState, topics.CONTROLLER_STATE, states.append, topics.rig_qos())
@@ -98,7 +99,7 @@ def run_loop(root):
             stop(proc)
         ex.remove_node(node)
         node.destroy_node()
-        rclpy.shutdown()
+        rclpy.shutdown(context=ctx)
     return states, emu_state, (root / 'bridge.log').read_text()
 
 

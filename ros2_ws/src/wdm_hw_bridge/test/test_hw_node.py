@@ -32,16 +32,17 @@ DOMAIN = pick_domain_id()
 
 @pytest.fixture(scope='module')
 def ros():
-    rclpy.init(domain_id=DOMAIN)
-    yield
-    rclpy.shutdown()
+    ctx = rclpy.Context()            # our own context: independent of other packages' tests
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    yield ctx
+    rclpy.shutdown(context=ctx)
 
 
 class Probe:
     """The test's side of DDS: subscribes, publishes commands, calls services."""
 
-    def __init__(self):
-        self.node = rclpy.create_node('hw_probe')
+    def __init__(self, ctx):
+        self.node = rclpy.create_node('hw_probe', context=ctx)
         self.enc, self.diag, self.wing = [], [], []
         self.node.create_subscription(EncoderReading, topics.ENCODER, lambda m: self.enc.append(m), topics.rig_qos())
         self.node.create_subscription(WingAngle, topics.WING_ANGLE, lambda m: self.wing.append(m), topics.rig_qos())
@@ -50,7 +51,7 @@ class Probe:
         self.clients = {name: self.node.create_client(t, f'/hw_bridge/{name}') for name, t in (
             ('get_state', GetState), ('change_state', ChangeState), ('e_stop', Trigger),
             ('reset_estop', Trigger), ('set_zero', SetZero))}
-        self.ex = SingleThreadedExecutor()
+        self.ex = SingleThreadedExecutor(context=ctx)
         self.ex.add_node(self.node)
 
     def spin(self, seconds, phi=None, rate=61.0):
@@ -105,7 +106,7 @@ class Probe:
 @pytest.fixture
 def rig(tmp_path, ros):
     procs = []
-    probe = Probe()
+    probe = Probe(ros)
     env = child_env(DOMAIN)
 
     def start(mode='serial', emu_args=(), params=()):
@@ -293,7 +294,7 @@ def test_configure_fails_cleanly_without_the_device(tmp_path, ros):
     env = child_env(DOMAIN)
     bridge = subprocess.Popen([executable('hw_bridge'), '--ros-args', '-p', f'serial_port:={tmp_path}/none'],
                               env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    probe = Probe()
+    probe = Probe(ros)
     try:
         assert probe.state() == 'unconfigured'
         assert not probe.transition(Transition.TRANSITION_CONFIGURE)
