@@ -167,6 +167,9 @@ def summarize(runs: List[Dict]) -> Dict:
     s['cpu_anchor_rclpy_pct'] = med(('anchor_rclpy', 'cpu_percent'))
     s['cpu_anchor_plain_pct'] = med(('anchor_plain', 'cpu_percent'))
     s['missed_periods'] = med(('controller_period_err_ms', 'missed_periods'))
+    s['per_run_ctl_p99_ms'] = [r['controller_period_err_ms']['p99'] for r in runs]
+    s['per_run_latency_p99_ms'] = [r['enc_to_cmd_latency_ms']['p99'] for r in runs]
+    s['per_run_plain_p99_ms'] = [r['anchor_plain']['p99_ms'] for r in runs]
     s['fifo_applied'] = all(r['anchor_plain_fifo']['fifo'] for r in runs)
     s['machine_busy_pct'] = med(('machine', 'busy_pct'))
     s['machine_steal_pct'] = med(('machine', 'steal_pct'))

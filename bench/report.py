@@ -35,12 +35,23 @@ def f(x, d=3) -> str:
     return f'{x:.{d}f}'
 
 
+def resummarize(r: Dict) -> Dict:
+    """Recompute the loop medians from the saved per-run results (so older result files get every column)."""
+    loop = r.get('loop')
+    if loop and loop.get('runs') and not loop.get('_resummarized'):
+        import loop_bench
+        loop['summary'] = {m: loop_bench.summarize(rs) for m, rs in loop['runs'].items() if rs}
+        loop['_resummarized'] = True
+    return r
+
+
 def verdict(ok: bool) -> str:
     return 'met' if ok else 'MISSED'
 
 
 def summary_rows(r: Dict) -> List[List[str]]:
     rows = []
+    resummarize(r)
     loop = r.get('loop', {}).get('summary', {})
     for m in ('executor', 'thread', 'thread_rt', 'thread_rt_node'):
         s = loop.get(m)
@@ -134,6 +145,7 @@ def table(r: Dict) -> str:
 
 
 def loop_tables(r: Dict) -> str:
+    resummarize(r)
     loop = r.get('loop', {}).get('summary', {})
     if not loop:
         return ''
@@ -155,6 +167,12 @@ def loop_tables(r: Dict) -> str:
                    f'{f(s["enc_to_cmd_latency_max_ms"])} | {f(s["step_to_cmd_receive_p50_ms"])} / '
                    f'{f(s["step_to_cmd_receive_p99_ms"])} | {f(s["encoder_transport_p50_ms"])} / '
                    f'{f(s["encoder_transport_p99_ms"])} |')
+    out += ['', 'Per repeat (p99, ms): controller period error | plain loop | encoder-to-command latency', '',
+            '| mode | controller p99 | plain loop p99 | latency p99 |', '|---|---|---|---|']
+    for m, s in loop.items():
+        out.append(f'| {MODE_LABEL[m]} | ' + ', '.join(f(x) for x in s.get('per_run_ctl_p99_ms', [])) + ' | '
+                   + ', '.join(f(x) for x in s.get('per_run_plain_p99_ms', [])) + ' | '
+                   + ', '.join(f(x) for x in s.get('per_run_latency_p99_ms', [])) + ' |')
     out += ['', '| mode | plant_sim % | adaptive_controller % | record % | bare rclpy timer % | plain loop % |',
             '|---|---|---|---|---|---|']
     for m, s in loop.items():
@@ -184,6 +202,7 @@ def rec_tables(r: Dict) -> str:
 def findings(r: Dict) -> List[str]:
     """Sentences on each target, computed from the numbers."""
     out = []
+    resummarize(r)
     loop = r.get('loop', {}).get('summary', {})
     ex, th = loop.get('executor'), loop.get('thread')
     if ex and th:
@@ -209,17 +228,23 @@ def findings(r: Dict) -> List[str]:
     if fresh:
         parts = [f'{MODE_LABEL[m]} p99 {f(s["enc_to_cmd_latency_p99_ms"])} ms (age p99 {f(s["sample_age_p99_ms"])} ms)'
                  for m, s in fresh.items()]
-        hop = min(s['encoder_transport_p99_ms'] for s in fresh.values())
-        hop50 = min(s['encoder_transport_p50_ms'] for s in fresh.values())
         met = [m for m, s in fresh.items() if s['enc_to_cmd_latency_p99_ms'] <= 2.0]
+        best = min(fresh, key=lambda m: fresh[m]['enc_to_cmd_latency_p99_ms'])
+        sb = fresh[best]
         txt = (f'**Freshness (2).** Encoder-to-command latency: ' + '; '.join(parts) + '. ')
         if met:
             txt += f'Target p99 <= 2 ms met by: {", ".join(MODE_LABEL[m] for m in met)}. '
         else:
-            txt += (f'Target p99 <= 2 ms missed in every mode: a single DDS hop of the encoder sample to the probe '
-                    f'(no controller involved) already has p50 {f(hop50)} ms and p99 {f(hop)} ms in the lowest run, '
-                    f'and the command needs that hop twice (encoder -> controller -> command) plus the step, so '
-                    f'p99 <= 2 ms is below what this shared machine delivers to Python processes. ')
+            txt += (f'Target p99 <= 2 ms missed in every mode; closest: {MODE_LABEL[best]}, p99 '
+                    f'{f(sb["enc_to_cmd_latency_p99_ms"])} ms (per repeat: '
+                    + ', '.join(f(x, 2) for x in sb.get('per_run_latency_p99_ms', [])) + ' ms). ')
+        txt += (f'In that mode one hop alone (encoder stamp to the probe\'s receipt: the plant\'s publishing plus '
+                f'one Fast DDS delivery to a Python subscriber, no controller) takes p50 '
+                f'{f(sb["encoder_transport_p50_ms"])} / p99 {f(sb["encoder_transport_p99_ms"])} ms; the command path '
+                f'is two such hops (plant -> controller -> probe) plus the step, so its floor is about twice that: the '
+                f'measured p99 is {f(sb["enc_to_cmd_latency_p99_ms"] / sb["encoder_transport_p99_ms"], 2)}x one hop. '
+                'What is left is the cost of two rclpy (Python) hops on this shared machine, not scheduling or the '
+                'control law; a lower figure needs fewer Python layers per hop (not measured here). ')
         txt2 = ''
         cands = [m for m in ('sample_rt', 'enc1k_rt') if m in loop]
         if len(cands) == 2:

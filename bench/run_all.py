@@ -7,6 +7,7 @@ Needs `source scripts/env.sh`, a built workspace and $ROS_DOMAIN_ID (the nodes r
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import sys
 import tempfile
@@ -48,6 +49,7 @@ def main(argv=None) -> int:
     ap.add_argument('--tiny', action='store_true', help='every section, minimal sizes (checks the pipeline)')
     ap.add_argument('--work', help='scratch directory (default: a temporary one, removed at the end)')
     ap.add_argument('--no-doc', action='store_true', help='do not rewrite docs/benchmarks.md')
+    ap.add_argument('--resume', help='a results JSON of an interrupted run: run --sections into it (same plan)')
     args = ap.parse_args(argv)
     mode = 'tiny' if args.tiny else 'quick' if args.quick else 'full'
     plan = dict(PLANS[mode])
@@ -61,10 +63,18 @@ def main(argv=None) -> int:
     stamp = time.strftime('%Y%m%d-%H%M%S', time.gmtime())
     out_json = ROOT / 'bench' / 'results' / f'{mode}_{stamp}.json'
     res = {'mode': mode, 'plan': plan, 'sections': sections, 'machine': machine(), 'started_utc': stamp}
+    wall_before = 0.0
+    if args.resume:
+        out_json = Path(args.resume).resolve()
+        res = json.loads(out_json.read_text())
+        mode, plan = res['mode'], res['plan']
+        wall_before = res.get('wall_s', 0.0)
+        res.setdefault('resumed', []).append({'utc': stamp, 'sections': sections, 'machine': machine()})
+        res['sections'] = sorted(set(res['sections']) | set(sections), key=SECTIONS.index)
     t_all = time.monotonic()
 
     def save():
-        res['wall_s'] = time.monotonic() - t_all
+        res['wall_s'] = wall_before + time.monotonic() - t_all
         if mode != 'smoke':
             write_json(out_json, res)
             write_json(out_json.parent / f'latest_{mode}.json', res)
