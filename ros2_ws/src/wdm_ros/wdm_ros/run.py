@@ -13,6 +13,7 @@ import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException,
                               InvalidParameterValueException,
                               ParameterException)
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -47,10 +48,16 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         done_future = getattr(node, 'done_future', None)
-        if done_future is not None:
-            executor.spin_until_future_complete(done_future)
-        else:
-            executor.spin()
+        try:
+            if done_future is not None:
+                executor.spin_until_future_complete(done_future)
+            else:
+                executor.spin()
+        except RCLError:
+            # A signal can shut the context down while the executor builds its wait set
+            # ('context is not valid'): that is the requested shutdown, not a failure.
+            if rclpy.ok():
+                raise
         return int(getattr(node, 'exit_code', 0) or 0)
     except (KeyboardInterrupt, ExternalShutdownException):
         return int(getattr(node, 'exit_code', 0) or 0)
