@@ -388,6 +388,9 @@ def write_doc(r: Dict, path: Path, json_path: Path) -> None:
         f'{m["load_avg_at_start"]} (a shared VM: other developers\' builds and tests run beside it).',
         f'- Date: {m["date_utc"]}, git {m["git"]}, run wall time {f(r.get("wall_s", float("nan")) / 60, 1)} min.',
         f'- Plan: {json.dumps(plan)}',
+        *[f'- Resumed at {x["utc"]} (UTC, `scripts/bench.sh --resume {json_path.name} --sections {",".join(x["sections"])}`,'
+          f' load average then {x["machine"]["load_avg_at_start"]}): the first invocation had stopped after its '
+          'earlier sections; every section\'s numbers come from one invocation each.' for x in r.get('resumed', [])],
         '',
         '## Summary (medians over repeats)',
         '',
