@@ -217,8 +217,9 @@ def findings(r: Dict) -> List[str]:
                    f'does nothing but sleep, shows p99 {f(ex["plain_p99_ms"])} ms and max {f(ex["plain_max_ms"])} ms '
                    f'in the same windows'
                    + ((f'; the same loop at SCHED_FIFO priority 50 has p99 {f(ex["fifo_p99_ms"])} ms, max '
-                       f'{f(ex["fifo_max_ms"])} ms: the tail is time spent waiting for a CPU on the saturated machine, '
-                       'which a real-time priority removes' if ex['fifo_p99_ms'] <= 0.5 * ex['plain_p99_ms'] else
+                       f'{f(ex["fifo_max_ms"])} ms: the p99 tail is time spent waiting for a CPU on the saturated machine, '
+                       'which a real-time priority removes; the max, tens of ms or more in every mode and anchor, '
+                       'SCHED_FIFO included, are stalls of the whole VM that nothing inside it removes' if ex['fifo_p99_ms'] <= 0.5 * ex['plain_p99_ms'] else
                        f'; the same loop at SCHED_FIFO priority 50 still shows p99 {f(ex["fifo_p99_ms"])} ms, max '
                        f'{f(ex["fifo_max_ms"])} ms, so the tail is below the guest scheduler (the VM)')
                       if ex.get('fifo_applied') else '') + f'; all CPUs of the machine were {f(ex.get("machine_busy_pct"), 0)} % busy during '
