@@ -37,7 +37,7 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def one_run(duration: float, encoder_hz: float, out: Path, depth: int = 50) -> dict:
+def one_run(duration: float, encoder_hz: float, out: Path, depth: int = 0) -> dict:
     record = WS / 'install' / 'wdm_bags' / 'lib' / 'wdm_bags' / 'record'
     bag = out / f'bench_{int(duration)}s_{encoder_hz:g}hz'
     rec = subprocess.Popen([str(record), '-o', str(bag), '--experiment', 'bench_record'],
@@ -83,8 +83,8 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     p.add_argument('--duration', type=float, default=0.0, help='seconds of publishing')
     p.add_argument('--encoder-hz', type=float, default=1000.0)
-    p.add_argument('--pub-depth', type=int, default=50,
-                   help='KEEP_LAST depth of the load publishers (rig QoS: 50)')
+    p.add_argument('--pub-depth', type=int, default=0,
+                   help='KEEP_LAST depth of the load publishers (0 = the rig QoS of wdm_ros.topics)')
     p.add_argument('--quick', action='store_true', help='15 s at 61.03 Hz and 15 s at 1 kHz')
     p.add_argument('--out', help='where the bags go (default: a temporary directory)')
     p.add_argument('--json', help='also write the results here')

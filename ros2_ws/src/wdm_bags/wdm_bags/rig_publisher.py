@@ -16,10 +16,10 @@ from typing import List, Optional
 
 def main(argv: Optional[List[str]] = None) -> int:
     import rclpy
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     from wdm_msgs.msg import (ControllerState, EncoderReading, ParameterEstimates, WingAngle,
                               WingCommand)
+    from wdm_ros.topics import estimates_qos, rig_qos
 
     p = argparse.ArgumentParser(prog='rig_publisher')
     p.add_argument('--duration', type=float, default=5.0, help='seconds of publishing')
@@ -27,19 +27,16 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument('--rate-hz', type=float, default=61.03, help='rate of the other topics')
     p.add_argument('--wait-subscribers', type=float, default=20.0,
                    help='seconds to wait for a subscriber on every topic')
-    p.add_argument('--depth', type=int, default=50,
-                   help='KEEP_LAST depth of the rig publishers (the rig QoS: 50)')
+    p.add_argument('--depth', type=int, default=0,
+                   help='KEEP_LAST depth of the rig publishers (0 = the rig QoS of wdm_ros.topics)')
     p.add_argument('--topics', default='encoder,wing_cmd,wing_angle,estimates,controller_state')
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
 
     rclpy.init()
     node = rclpy.create_node('wdm_rig_publisher')
-    rig = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=args.depth,
-                     reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.VOLATILE)
-    latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    rig, latched = rig_qos(), estimates_qos()
+    if args.depth > 0:
+        rig.depth = latched.depth = args.depth
     table = {
         'encoder': ('/wdm/encoder', EncoderReading, rig, args.encoder_hz),
         'wing_cmd': ('/wdm/wing_cmd', WingCommand, rig, args.rate_hz),

@@ -8,6 +8,7 @@ one step per new encoder sample, at its stamp; a repeated stamp re-sends that st
 import contextlib
 import math
 import sys
+import time
 
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool, Trigger
@@ -48,6 +49,7 @@ class AdaptiveControllerNode(Node):
         self.est_pub = self.create_publisher(ParameterEstimates, topics.ESTIMATES, topics.estimates_qos())
         self.array_pub = self.create_publisher(Float64MultiArray, topics.ESTIMATES_ARRAY, topics.estimates_qos())
         self.create_subscription(EncoderReading, topics.ENCODER, self._on_encoder, topics.rig_qos())
+        self.gate = topics.SubscriberGate((self.state_pub, self.cmd_pub), self.wait_for_subscribers)
         self.create_service(SetBool, '~/set_adaptation', self._on_set_adaptation)
         self.create_service(Trigger, '~/reset_estimates', self._on_reset)
         self.create_service(SaveEstimates, '~/save_estimates', self._on_save)
@@ -81,8 +83,7 @@ class AdaptiveControllerNode(Node):
         self.sample = (ns, float(msg.angle))
         if self.settings.trigger != 'sample':
             return
-        if self.used_ns is None and min(self.state_pub.get_subscription_count(),
-                                        self.cmd_pub.get_subscription_count()) < self.wait_for_subscribers:
+        if self.used_ns is None and not self.gate.ready(time.monotonic()):
             self.get_logger().info(f'waiting for {self.wait_for_subscribers} subscriber(s) of '
                                    f'{topics.CONTROLLER_STATE} and {topics.WING_CMD} before the first step', throttle_duration_sec=2.0)
             return

@@ -10,6 +10,7 @@ that phi to t_(k+1), and repeats; it exits 0 at max_sim_time_s.
 
 import math
 import sys
+import time
 
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -22,7 +23,7 @@ from wdm_core.sim_config import (DEFAULT_STEP_PERIOD, build_plant, plant_sim_con
 from wdm_ros.params import ParamSpec, declare_params
 from wdm_ros.run import run_node
 from wdm_ros.time import ns_to_stamp, stamp_to_ns, to_stamp
-from wdm_ros.topics import CLOCK, ENCODER, WING_ANGLE, WING_CMD, rig_qos
+from wdm_ros.topics import CLOCK, ENCODER, WING_ANGLE, WING_CMD, SubscriberGate, rig_qos
 
 SPECS = [
     ParamSpec('plant_params', 'table1', 'plant parameter set: wdm_core data name '
@@ -71,6 +72,7 @@ class PlantSimNode(Node):
         self.encoder_pub = self.create_publisher(EncoderReading, ENCODER, qos)
         self.wing_pub = self.create_publisher(WingAngle, WING_ANGLE, qos)
         self.create_subscription(WingCommand, WING_CMD, self.on_command, qos)
+        self.gate = SubscriberGate((self.encoder_pub,), self.wait_for_subscribers)
         self.get_logger().info(('lockstep' if self.cfg.lockstep else 'real time') + ': '
                                + trim_summary(self.cfg))
         if self.cfg.lockstep:
@@ -138,7 +140,7 @@ class PlantSimNode(Node):
             self.get_logger().debug(f'ignoring wing command stamped {stamp_to_ns(msg.header.stamp)} ns '
                                     f'(waiting for {self.stamp_ns} ns)')
             return
-        if self.k == 0 and self.encoder_pub.get_subscription_count() < self.wait_for_subscribers:
+        if self.k == 0 and not self.gate.ready(time.monotonic()):
             self.get_logger().info(f'waiting for {self.wait_for_subscribers} subscriber(s) of {ENCODER}',
                                    throttle_duration_sec=2.0)
             return  # the first sample is re-sent every 0.5 s; the controller answers it again
