@@ -279,6 +279,46 @@ def test_sysfs_frozen_encoder_and_sigint_release(rig):
     assert not os.path.exists(duty_file)                                # and the channel unexported
 
 
+def test_error_transition_drives_safe_releases_and_closes(rig, tmp_path):
+    """The encoder device goes away while active: deactivate fails with ERROR, on_error holds the servo
+    safe for safe_hold_s, switches the pulses off and closes the devices; the node ends unconfigured."""
+    start, probe = rig
+    info, bridge = start('sysfs', params=['-p', 'autostart:=true', '-p', 'require_zero:=false',
+                                          '-p', 'safe_hold_s:=0.8'])
+    assert probe.until(lambda: probe.state() == 'active' and len(probe.enc) > 10, 8.0)
+    duty_file = os.path.join(info['sysfs_root'], 'class/pwm/pwmchip0/pwm0/duty_cycle')
+    commanded = pulse_of(10 * DEG)
+
+    def at_commanded(pulse):
+        return pulse is not None and abs(pulse - commanded) < 1.0
+
+    assert probe.until(lambda: at_commanded(read_state(info).get('pulse_us')), 3.0, phi=10 * DEG)
+    request_fault(info, 'disconnect 60')                     # the counter's count file disappears
+    assert probe.until(lambda: probe.diag_value('hw_bridge: encoder', 'fault') not in (None, ''), 4.0,
+                       phi=10 * DEG)
+    assert probe.until(lambda: read_state(info).get('pulse_us') == NEUTRAL, 2.0)   # output still on, at safe
+    t_request = read_state(info)['t']                        # emulator time (s) at or before the request
+    t0 = time.monotonic()
+    assert not probe.transition(Transition.TRANSITION_DEACTIVATE)
+    took = time.monotonic() - t0
+    assert probe.state() == 'unconfigured'                   # on_error returned SUCCESS
+    assert took >= 0.8 - 0.05                                # on_error held the safe pulse before releasing
+    time.sleep(0.1)
+    log = read_state(info)['pulse_log']
+    assert any(at_commanded(p) for t, p in log if t < t_request)           # it followed the command
+    after = [(t, p) for t, p in log if t > t_request]
+    assert after and after[-1][1] is None and log[-2][1] == NEUTRAL         # safe, then released
+    assert all(p in (NEUTRAL, None) for t, p in after)
+    assert after[-1][0] >= t_request + 0.8 - 0.05            # released only after safe_hold_s at safe
+    assert not os.path.exists(duty_file)                     # devices closed: the PWM channel unexported
+    probe.spin(0.5, phi=10 * DEG)                            # commands no longer reach the servo
+    assert read_state(info)['pulse_us'] is None
+    assert stop(bridge) == 0
+    text = (tmp_path / 'bridge.log').read_text()
+    assert 'deactivate failed, encoder device: counter read failed' in text
+    assert 'error processing (from active): servo safe, released, devices closed' in text
+
+
 def test_invalid_configuration_refuses_to_start(tmp_path, ros):
     env = child_env(DOMAIN)
     out = subprocess.run([executable('hw_bridge'), '--ros-args', '-p', 'servo_min_us:=1600.0',

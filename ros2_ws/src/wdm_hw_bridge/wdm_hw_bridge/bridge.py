@@ -56,6 +56,7 @@ class Bridge:
         self._rate_ref: Optional[Tuple[float, int, int]] = None
         self.rates = {'encoder_hz': 0.0, 'command_hz': 0.0}
         self._write_errors = 0
+        self.device_error = ''     # non-empty while the newest poll found the encoder device failing
 
     # ------------------------------------------------------------- lifecycle
     def open(self, now: float) -> None:
@@ -92,6 +93,11 @@ class Bridge:
         self.counters['dropped'] += res.dropped
         if res.messages:
             self.last_messages = (self.last_messages + res.messages)[-5:]
+        if res.samples:
+            self.device_error = ''
+        elif res.link_lost or res.read_errors:
+            self.device_error = f'device lost: {res.link_lost}' if res.link_lost else \
+                (res.messages[-1] if res.messages else 'encoder read failed')
         if res.link_lost:
             self.counters['link_lost'] += 1
             self.sup.set_fault('device lost', res.link_lost)

@@ -27,6 +27,7 @@ from .messages import diagnostic_array, reading_msgs
 
 OK = TransitionCallbackReturn.SUCCESS
 FAIL = TransitionCallbackReturn.FAILURE
+ERROR = TransitionCallbackReturn.ERROR
 
 
 def mono() -> float:
@@ -84,6 +85,9 @@ class HwBridge(LifecycleNode):
         return OK
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self.bridge.device_error:    # inactive needs the device: error processing releases and closes
+            self.get_logger().error(f'deactivate failed, encoder device: {self.bridge.device_error}')
+            return ERROR
         self._release()
         return OK
 
@@ -100,6 +104,7 @@ class HwBridge(LifecycleNode):
     def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._release()
         self._close()
+        self.get_logger().error(f'error processing (from {state.label}): servo safe, released, devices closed')
         return OK
 
     def _release(self) -> None:
