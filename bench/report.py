@@ -283,7 +283,8 @@ METHOD = """\
     export ROS_DOMAIN_ID=<yours>           # the nodes run on it (bench.sh picks one in 100..200 if unset)
     scripts/bench.sh --quick               # ~10 min: 600 periods x 2 per mode, 60 s recording, 5-min bag
     scripts/bench.sh                       # ~60 min: 3000 periods x 3 per mode, 30-min recording, 30-min bag
-    python bench/report.py bench/results/latest_full.json   # this document again from saved results
+    python bench/report.py bench/results/latest_full.json [--also bench/results/latest_quick.json]
+                                           # this document again from saved results
 
 Files: bench/run_all.py (the plan of each mode, JSON, table), bench/loop_bench.py (rig runs),
 bench/probe.py (the measuring subscriber), bench/timing_baselines.py (anchors), bench/sim_bench.py
@@ -437,9 +438,29 @@ def write_doc(r: Dict, path: Path, json_path: Path) -> None:
     path.write_text('\n'.join(parts) + '\n', encoding='utf-8')
 
 
+def append_other(path: Path, other: Dict, other_json: Path) -> None:
+    """Append the summary table of a second run (e.g. the --quick run of the same code) to the document."""
+    m = other['machine']
+    text = ['', f'## Also: the {other["mode"]} run of {m["date_utc"]} (git {m["git"]}, load average at start '
+            f'{m["load_avg_at_start"]}), `{other_json.name}`', '',
+            'Same code, shorter runs (plan ' + json.dumps(other['plan']) + '); shown because the verdicts of the '
+            'normal-priority modes move with the machine\'s load from run to run.', '', table(other),
+            '', *[f'- {x}' for x in findings(other)], '']
+    with open(path, 'a', encoding='utf-8') as fh:
+        fh.write('\n'.join(text))
+
+
 if __name__ == '__main__':
-    src = Path(sys.argv[1])
+    import argparse
+    ap = argparse.ArgumentParser(description='docs/benchmarks.md from results JSON')
+    ap.add_argument('results')
+    ap.add_argument('--also', help='a second results JSON whose summary is appended')
+    a = ap.parse_args()
+    src = Path(a.results)
     res = json.loads(src.read_text())
     print(table(res))
     root = Path(__file__).resolve().parents[1]
-    write_doc(res, root / 'docs' / 'benchmarks.md', src.resolve())
+    doc = root / 'docs' / 'benchmarks.md'
+    write_doc(res, doc, src.resolve())
+    if a.also:
+        append_other(doc, json.loads(Path(a.also).read_text()), Path(a.also))
