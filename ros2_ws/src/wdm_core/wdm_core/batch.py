@@ -237,11 +237,12 @@ def format_summary(name: str, result: BatchResult) -> str:
 
 
 def summarize_recording(directory: str, period: float = 16.7) -> BatchResult:
-    """Per-cycle statistics from a recorded run (state_recorder's controller_state.csv, estimates.csv).
+    """Per-cycle statistics from a recorded run (state_recorder's controller_state.csv, estimates.csv, wing_cmd.csv).
 
     Cycles come from the maneuver_cycle field; a cycle counts as full when the next one follows it or it
     spans at least 99 % of ``period`` (s).  Rows of a held safe command (e = NaN) are left out.
-    Estimates per cycle are the last ones stamped in it.
+    Estimates per cycle are the last ones stamped in it; a step counts as an update when its estimates
+    differ from the previous step's, as saturated when its wing command says so.
     """
     state_path = os.path.join(directory, 'controller_state.csv')
     if not os.path.isfile(state_path):
@@ -254,6 +255,13 @@ def summarize_recording(directory: str, period: float = 16.7) -> BatchResult:
             est_rows = [(int(r['stamp_ns']), tuple(float(r[f'beta{i}']) for i in range(4)), float(r['inertia_ratio']))
                         for r in csv.DictReader(fh)]
     by_stamp = {ns: (b, lam) for ns, b, lam in est_rows}
+    # an update is a step whose estimates differ from the previous step's
+    updated = {ns for (_, b0, l0), (ns, b, lam) in zip(est_rows, est_rows[1:]) if (b, lam) != (b0, l0)}
+    saturated: set[int] = set()
+    cmd_path = os.path.join(directory, 'wing_cmd.csv')
+    if os.path.isfile(cmd_path):
+        with open(cmd_path, encoding='utf-8') as fh:
+            saturated = {int(r['stamp_ns']) for r in csv.DictReader(fh) if int(r['saturated'])}
     acc: dict[int, list[Any]] = {}
     t0: Optional[int] = None
     with open(state_path, encoding='utf-8') as fh:
@@ -264,22 +272,24 @@ def summarize_recording(directory: str, period: float = 16.7) -> BatchResult:
             ns = int(r['stamp_ns'])
             t0 = ns if t0 is None else t0
             c = int(r['maneuver_cycle'])
-            a = acc.setdefault(c, [0, 0.0, 0.0, ns, ns])
+            a = acc.setdefault(c, [0, 0.0, 0.0, ns, ns, 0, 0])
             a[0] += 1
             a[1] += e * e
             a[2] = max(a[2], abs(e))
             a[4] = ns
+            a[5] += ns in saturated
+            a[6] += ns in updated
             if ns in by_stamp:
                 est[c] = by_stamp[ns]
     result = BatchResult(steps=sum(a[0] for a in acc.values()))
     for c in sorted(acc):
-        n, sq, mx, first, last = acc[c]
+        n, sq, mx, first, last, n_sat, n_upd = acc[c]
         full = c != max(acc) or (last - first) * 1e-9 >= 0.99 * period - 0.05   # followed by the next cycle
         beta, lam = est.get(c, ((math.nan,) * 4, math.nan))
         result.cycles.append(CycleStats(cycle=c, t_end=(last - (t0 or 0)) * 1e-9,
                                         rms_deg=math.degrees(math.sqrt(sq / n)) if full else math.nan,
                                         max_deg=math.degrees(mx) if full else math.nan, rms_true_deg=math.nan,
-                                        saturated=0, updates=0, beta=beta, inertia_ratio=lam))
+                                        saturated=n_sat, updates=n_upd, beta=beta, inertia_ratio=lam))
     if est_rows:
         _, b, lam = est_rows[-1]
         result.estimates = {'beta': list(b), 'inertia_ratio': lam}
