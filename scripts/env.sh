@@ -14,6 +14,11 @@ export WDM_ROOT="$_wdm_env_root"
 if [ -f /opt/ros/jazzy/setup.bash ]; then
     # shellcheck disable=SC1091
     source /opt/ros/jazzy/setup.bash
+    # setup.sh's .venv (--system-site-packages) adds rosbags, mcap and pyserial beside apt's ROS
+    if [ -x "$WDM_ROOT/.venv/bin/python" ]; then
+        # shellcheck disable=SC1091
+        source "$WDM_ROOT/.venv/bin/activate"
+    fi
     export WDM_ROS_SOURCE=system
 elif [ -x "$WDM_ROOT/.venv/bin/python" ]; then
     # shellcheck disable=SC1091
