@@ -50,9 +50,9 @@ class AdaptiveControllerNode(Node):
         self.array_pub = self.create_publisher(Float64MultiArray, topics.ESTIMATES_ARRAY, topics.estimates_qos())
         self.create_subscription(EncoderReading, topics.ENCODER, self._on_encoder, topics.rig_qos())
         self.gate = topics.SubscriberGate((self.state_pub, self.cmd_pub), self.wait_for_subscribers)
-        self.create_service(SetBool, '~/set_adaptation', self._on_set_adaptation)
-        self.create_service(Trigger, '~/reset_estimates', self._on_reset)
-        self.create_service(SaveEstimates, '~/save_estimates', self._on_save)
+        self.create_service(SetBool, '~/set_adaptation', self._locked(self._set_adaptation))
+        self.create_service(Trigger, '~/reset_estimates', self._locked(self._reset))
+        self.create_service(SaveEstimates, '~/save_estimates', self._locked(self._save))
         self.sample = None          # (stamp_ns, theta)
         self.used_ns = None         # stamp of the sample used by the last step
         self.last_cmd = None
@@ -160,20 +160,11 @@ class AdaptiveControllerNode(Node):
             self.loop.stop()
 
     # -- services (timing_mode thread: they take the loop's lock, so no step sees a half-changed state)
-    def _guard(self):
-        return self.loop.lock if self.loop is not None else contextlib.nullcontext()
-
-    def _on_set_adaptation(self, req, resp):
-        with self._guard():
-            return self._set_adaptation(req, resp)
-
-    def _on_reset(self, req, resp):
-        with self._guard():
-            return self._reset(req, resp)
-
-    def _on_save(self, req, resp):
-        with self._guard():
-            return self._save(req, resp)
+    def _locked(self, handler):
+        def callback(req, resp):
+            with self.loop.lock if self.loop is not None else contextlib.nullcontext():
+                return handler(req, resp)
+        return callback
 
     def _set_adaptation(self, req, resp):
         self.controller.adapting = bool(req.data)
