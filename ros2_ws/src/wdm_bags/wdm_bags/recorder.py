@@ -59,6 +59,7 @@ class Recorder:
         self.skipped: Dict[str, str] = {}
         self.error: Optional[str] = None
         self.matched: Dict[str, int] = {}
+        self.assumed_offers: set = set()   # pre-subscribed topics whose offers are still the rig's defaults
 
     def report_matches(self) -> None:
         """Print 'record: matched TOPIC (N publishers)' when a topic's matched count changes
@@ -101,9 +102,10 @@ class Recorder:
                 cls = _import_type(msgtype)
             except (ImportError, AttributeError):
                 continue
-            depth = 1 if durability == 'transient_local' else 50
-            offer = bf.make_qos(1, depth, 1, 1 if durability == 'transient_local' else 2)
+            from wdm_ros.topics import estimates_qos, rig_qos
+            offer = _qos_dict(estimates_qos() if durability == 'transient_local' else rig_qos())
             self.subscribe(topic, msgtype, cls, [offer], '')
+            self.assumed_offers.add(topic)
 
     def subscribe(self, topic: str, msgtype: str, cls, offers: List[Dict],
                   type_hash: str) -> None:
@@ -143,7 +145,11 @@ class Recorder:
     def _merge_offers(self, topic: str) -> None:
         """Keep the offers of publishers seen later (metadata.yaml lists them all)."""
         info = self.writer.topics[self.channels[topic]]
-        for pub in self.node.get_publishers_info_by_topic(topic):
+        pubs = self.node.get_publishers_info_by_topic(topic)
+        if pubs and topic in self.assumed_offers:
+            info.qos.clear()   # the real publishers' offers replace the assumed rig QoS
+            self.assumed_offers.discard(topic)
+        for pub in pubs:
             offer = _qos_dict(pub.qos_profile)
             if offer not in info.qos:
                 info.qos.append(offer)
