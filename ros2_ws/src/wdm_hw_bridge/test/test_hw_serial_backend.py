@@ -23,14 +23,6 @@ def setup(tmp_path, rig_kw=None, board_kw=None, **params):
     return emu, board, backend
 
 
-@pytest.fixture
-def cleanup():
-    items = []
-    yield items
-    for item in items:
-        item.stop() if hasattr(item, 'stop') else item.close()
-
-
 def test_stream_counts_timestamps_and_servo(tmp_path, cleanup):
     emu, board, be = setup(tmp_path, rig_kw={'count_offset': 1000})
     cleanup += [be, emu]

@@ -21,14 +21,6 @@ def setup(tmp_path, rig_kw=None, tree_kw=None, **params):
     return emu, tree, SysfsBackend(cfg)
 
 
-@pytest.fixture
-def cleanup():
-    items = []
-    yield items
-    for item in items:
-        item.stop() if hasattr(item, 'stop') else item.close()
-
-
 def test_open_sets_function_exports_pwm_and_drives_servo(tmp_path, cleanup):
     emu, tree, be = setup(tmp_path, rig_kw={'count_offset': 1000})
     cleanup += [be, emu]
