@@ -18,6 +18,7 @@ import heapq
 import json
 import os
 import re
+import struct
 import threading
 import time
 from dataclasses import dataclass, field
@@ -28,7 +29,6 @@ import yaml
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Chunk, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
 from . import yamlout
@@ -464,56 +464,147 @@ class BagMessage:
     publish_time: int
 
 
+class BagError(ValueError):
+    """A bag that cannot be read as it is; the message names the problem and the fix."""
+
+
+class BagDamagedError(BagError):
+    """Damaged chunks or MCAP structure (``damage`` lists them)."""
+
+    def __init__(self, message: str, damage: List[Any]) -> None:
+        super().__init__(message)
+        self.damage = damage
+
+
+def load_metadata_yaml(path: Path) -> Dict[str, Any]:
+    """``rosbag2_bagfile_information`` of a bag's metadata.yaml; BagError if it is not valid."""
+    fix = (f'Fix: restore it from a copy, or delete it and run `ros2 run wdm_bags recover '
+           f'{path.parent}` to rebuild it from the .mcap file.')
+    try:
+        loaded = yaml.safe_load(path.read_text(encoding='utf-8'))
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise BagError(f'{path} is not valid YAML ({exc.__class__.__name__}: '
+                       f'{str(exc).splitlines()[0] if str(exc) else ""}).  {fix}') from None
+    info = loaded.get('rosbag2_bagfile_information') if isinstance(loaded, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f'{path} has no rosbag2_bagfile_information mapping (not a rosbag2 '
+                       f'metadata file).  {fix}')
+    names = info.get('relative_file_paths', [])
+    topics = info.get('topics_with_message_count', []) or []
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names) or \
+            not isinstance(topics, list) or \
+            not all(isinstance(t, dict) and isinstance(t.get('topic_metadata'), dict)
+                    for t in topics):
+        raise BagError(f'{path}: relative_file_paths or topics_with_message_count is '
+                       f'malformed.  {fix}')
+    return info
+
+
 class BagReader:
     """Reads rosbag2 MCAP bags (metadata versions 4..9) and bare .mcap files.
 
-    ``topics`` holds TopicInfo per topic name (types normalized to pkg/msg/Type),
-    ``custom_data`` the metadata's custom_data merged with our run-config record.
+    Every file is checked first (``integrity.scan_mcap``: MCAP structure, every chunk
+    decompressed and its CRC compared).  Damage raises BagDamagedError naming file, byte
+    offset and time range of each damaged part, unless ``skip_damaged``: then the intact
+    chunks (and the intact records of a cut-off chunk) are read and ``damage`` lists what
+    was skipped.  ``topics`` holds TopicInfo per topic name (types normalized to
+    pkg/msg/Type), ``custom_data`` the metadata's custom_data merged with our run-config
+    record.
     """
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, skip_damaged: bool = False) -> None:
+        from . import integrity
         path = Path(path)
         self.path = path
         self.metadata: Dict[str, Any] = {}
         if path.is_dir():
             meta_path = path / 'metadata.yaml'
             if meta_path.is_file():
-                loaded = yaml.safe_load(meta_path.read_text()) or {}
-                self.metadata = loaded.get('rosbag2_bagfile_information', {})
+                self.metadata = load_metadata_yaml(meta_path)
                 names = self.metadata.get('relative_file_paths') or []
                 self.files = [path / n for n in names]
+                missing = [str(f) for f in self.files if not f.is_file()]
+                if missing:
+                    raise BagError(f'{path}: metadata.yaml lists {", ".join(missing)}, which '
+                                   f'does not exist.  Fix: restore the file, or delete '
+                                   f'metadata.yaml and run `ros2 run wdm_bags recover {path}`.')
             else:
                 self.files = sorted(path.glob('*.mcap'))
             if not self.files:
                 raise FileNotFoundError(f'{path}: no .mcap file (is this a bag directory?)')
             storage = self.metadata.get('storage_identifier', 'mcap')
             if storage != 'mcap':
-                raise ValueError(f'{path}: storage {storage!r} is not supported (only mcap)')
+                raise BagError(f'{path}: storage {storage!r} is not supported (only mcap)')
         elif path.is_file():
             self.files = [path]
         else:
             raise FileNotFoundError(f'{path}: no such bag')
         self.topics: Dict[str, TopicInfo] = {}
-        self.custom_data: Dict[str, str] = dict(self.metadata.get('custom_data') or {})
+        custom = self.metadata.get('custom_data')
+        self.custom_data: Dict[str, str] = dict(custom) if isinstance(custom, dict) else {}
         self.attachments: List[Tuple[str, bytes]] = []
         self.start_ns = 0
         self.end_ns = 0
         self.message_count = 0
-        self._scan()
+        self.skip_damaged = skip_damaged
+        self.scans = [integrity.scan_mcap(f, keep_records=False) for f in self.files]
+        self.damage = [d for sc in self.scans for d in sc.damage]
+        if self.damage and not skip_damaged:
+            raise BagDamagedError(
+                f'{path}: the bag is damaged; nothing was read:\n'
+                f'{integrity.summary_of(self.damage)}\n'
+                f'  Fix: `ros2 run wdm_bags recover {path}` salvages every intact chunk '
+                f'into a new bag, or pass --skip-damaged to read only the intact data.',
+                self.damage)
+        try:
+            if self.damage:
+                self._scan_salvaged()
+            else:
+                self._scan()
+        except (McapError, struct.error, ValueError, KeyError, TypeError) as exc:
+            if isinstance(exc, BagError):
+                raise
+            raise BagError(f'{path}: the MCAP summary is unreadable ({exc.__class__.__name__}: '
+                           f'{exc}).  Fix: `ros2 run wdm_bags recover {path}`.') from None
 
-    def _scan(self) -> None:
+    def _meta_topics(self) -> Dict[str, Dict[str, Any]]:
         meta_topics = {}
         for entry in self.metadata.get('topics_with_message_count') or []:
             tm = entry.get('topic_metadata', {})
             meta_topics[tm.get('name')] = tm
+        return meta_topics
+
+    def _topic_from_channel(self, channel: Channel, schema: Optional[Schema],
+                            tm: Dict[str, Any]) -> TopicInfo:
+        msgtype = normalize_type(schema.name if schema else tm.get('type', ''))
+        qos = channel.metadata.get('offered_qos_profiles', tm.get('offered_qos_profiles', ''))
+        return TopicInfo(
+            name=channel.topic, msgtype=msgtype, qos=parse_qos(qos),
+            type_hash=channel.metadata.get(
+                'topic_type_hash', tm.get('type_description_hash', '')) or '',
+            serialization_format=channel.message_encoding,
+            schema_encoding=schema.encoding if schema else '',
+            schema_text=schema.data.decode() if schema else '')
+
+    def _add_yaml_only_topics(self, meta_topics: Dict[str, Dict[str, Any]]) -> None:
+        # Topics declared in metadata.yaml but without a channel (0 messages).
+        for name, tm in meta_topics.items():
+            if name not in self.topics:
+                self.topics[name] = TopicInfo(
+                    name=name, msgtype=normalize_type(tm.get('type', '')),
+                    qos=parse_qos(tm.get('offered_qos_profiles', '')),
+                    type_hash=tm.get('type_description_hash', '') or '')
+
+    def _scan(self) -> None:
+        meta_topics = self._meta_topics()
         starts, ends = [], []
         for file_path in self.files:
             with open(file_path, 'rb') as handle:
                 reader = make_reader(handle)
                 summary = reader.get_summary()
                 if summary is None:
-                    raise McapError(f'{file_path}: no summary section (the recording was not '
-                                    f'closed); run `ros2 run wdm_bags recover {self.path}`')
+                    raise BagError(f'{file_path}: no summary section (the recording was not '
+                                   f'closed); run `ros2 run wdm_bags recover {self.path}`')
                 stats = summary.statistics
                 counts = dict(stats.channel_message_counts) if stats else {}
                 if stats and stats.message_count:
@@ -521,20 +612,11 @@ class BagReader:
                     ends.append(stats.message_end_time)
                     self.message_count += stats.message_count
                 for cid, channel in summary.channels.items():
-                    schema = summary.schemas.get(channel.schema_id)
-                    tm = meta_topics.get(channel.topic, {})
-                    msgtype = normalize_type(schema.name if schema else tm.get('type', ''))
                     info = self.topics.get(channel.topic)
                     if info is None:
-                        qos = channel.metadata.get('offered_qos_profiles',
-                                                   tm.get('offered_qos_profiles', ''))
-                        info = TopicInfo(
-                            name=channel.topic, msgtype=msgtype, qos=parse_qos(qos),
-                            type_hash=channel.metadata.get(
-                                'topic_type_hash', tm.get('type_description_hash', '')) or '',
-                            serialization_format=channel.message_encoding,
-                            schema_encoding=schema.encoding if schema else '',
-                            schema_text=schema.data.decode() if schema else '')
+                        info = self._topic_from_channel(
+                            channel, summary.schemas.get(channel.schema_id),
+                            meta_topics.get(channel.topic, {}))
                         self.topics[channel.topic] = info
                     info.message_count += counts.get(cid, 0)
                 for record in reader.iter_metadata():
@@ -543,35 +625,86 @@ class BagReader:
                             self.custom_data.setdefault(key, value)
                 for att in reader.iter_attachments():
                     self.attachments.append((att.name, bytes(att.data)))
-        # Topics declared in metadata.yaml but without a channel (0 messages).
-        for name, tm in meta_topics.items():
-            if name not in self.topics:
-                self.topics[name] = TopicInfo(
-                    name=name, msgtype=normalize_type(tm.get('type', '')),
-                    qos=parse_qos(tm.get('offered_qos_profiles', '')),
-                    type_hash=tm.get('type_description_hash', '') or '')
+        self._add_yaml_only_topics(meta_topics)
         if starts:
             self.start_ns, self.end_ns = min(starts), max(ends)
+
+    def _scan_salvaged(self) -> None:
+        """Topics, counts and times of the intact data of damaged files (skip_damaged)."""
+        from . import integrity
+        meta_topics = self._meta_topics()
+        self._salvage: List[Tuple[Path, Any, Dict[int, Channel]]] = []
+        times: List[int] = []
+        for file_path, sc in zip(self.files, self.scans):
+            self._salvage.append((file_path, sc, dict(sc.channels)))
+            for cid, channel in sc.channels.items():
+                if channel.topic not in self.topics:
+                    self.topics[channel.topic] = self._topic_from_channel(
+                        channel, sc.schemas.get(channel.schema_id),
+                        meta_topics.get(channel.topic, {}))
+            for chunk in sc.chunks:
+                for rec in integrity.chunk_records(file_path, chunk, sc.channels):
+                    if isinstance(rec, Message) and rec.channel_id in sc.channels:
+                        self.topics[sc.channels[rec.channel_id].topic].message_count += 1
+                        self.message_count += 1
+                        times.append(rec.log_time)
+            for rec in sc.top_records:
+                if isinstance(rec, Metadata) and rec.name == RUN_CONFIG_RECORD:
+                    for key, value in rec.metadata.items():
+                        self.custom_data.setdefault(key, value)
+                elif isinstance(rec, Attachment):
+                    self.attachments.append((rec.name, bytes(rec.data)))
+        self._add_yaml_only_topics(meta_topics)
+        if times:
+            self.start_ns, self.end_ns = min(times), max(times)
 
     def messages(self, topics: Optional[Iterable[str]] = None,
                  start_ns: Optional[int] = None) -> Iterator[BagMessage]:
         """Messages in log-time order (merged over the bag's files)."""
         wanted = set(topics) if topics is not None else None
-
-        def one_file(file_path: Path) -> Iterator[Tuple[int, int, BagMessage]]:
-            with open(file_path, 'rb') as handle:
-                reader = make_reader(handle)
-                n = 0
-                for _schema, channel, msg in reader.iter_messages(
-                        topics=list(wanted) if wanted is not None else None,
-                        start_time=start_ns, log_time_order=True):
-                    n += 1
-                    yield (msg.log_time, n, BagMessage(channel.topic, msg.log_time,
-                                                       bytes(msg.data), msg.publish_time))
-
-        streams = [one_file(p) for p in self.files]
+        if self.damage:
+            streams = [self._salvaged_messages(entry, wanted, start_ns)
+                       for entry in self._salvage]
+        else:
+            streams = [self._file_messages(p, wanted, start_ns) for p in self.files]
         for _t, _n, item in heapq.merge(*streams, key=lambda x: (x[0], x[1])):
             yield item
+
+    @staticmethod
+    def _file_messages(file_path: Path, wanted, start_ns) -> Iterator[Tuple[int, int, BagMessage]]:
+        with open(file_path, 'rb') as handle:
+            reader = make_reader(handle)
+            n = 0
+            for _schema, channel, msg in reader.iter_messages(
+                    topics=list(wanted) if wanted is not None else None,
+                    start_time=start_ns, log_time_order=True):
+                n += 1
+                yield (msg.log_time, n, BagMessage(channel.topic, msg.log_time,
+                                                   bytes(msg.data), msg.publish_time))
+
+    @staticmethod
+    def _salvaged_messages(entry, wanted, start_ns) -> Iterator[Tuple[int, int, BagMessage]]:
+        """Log-time order over the salvaged chunks: chunks by start time, a heap holding
+        only the messages that a later chunk could still precede."""
+        from . import integrity
+        file_path, sc, channels = entry
+        heap: List[Tuple[int, int, BagMessage]] = []
+        n = 0
+        for chunk in sorted(sc.chunks, key=lambda c: c.start_ns):
+            while heap and heap[0][0] < chunk.start_ns:
+                yield heapq.heappop(heap)
+            for rec in integrity.chunk_records(file_path, chunk, channels):
+                if not isinstance(rec, Message) or rec.channel_id not in channels:
+                    continue
+                topic = channels[rec.channel_id].topic
+                if (wanted is not None and topic not in wanted) or \
+                        (start_ns is not None and rec.log_time < start_ns):
+                    continue
+                n += 1
+                heapq.heappush(heap, (rec.log_time, n, BagMessage(
+                    topic, rec.log_time, bytes(rec.data), rec.publish_time)))
+        while heap:
+            yield heapq.heappop(heap)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -579,7 +712,11 @@ class BagReader:
 # ---------------------------------------------------------------------------------------------
 @dataclass
 class RecoverResult:
-    """What ``recover_bag`` found and wrote."""
+    """What ``recover_bag`` found and wrote.
+
+    ``per_topic``: messages kept per topic; ``lost``: messages lost per topic (None when
+    the count is unknown: a chunk cut off before its index); ``damage``: what was skipped.
+    """
 
     bag_dir: Path
     mcap_path: Path
@@ -587,72 +724,46 @@ class RecoverResult:
     per_topic: Dict[str, int]
     truncated: bool
     error: str = ''
+    lost: Dict[str, Optional[int]] = field(default_factory=dict)
+    damage: List[Any] = field(default_factory=list)
+    chunks_kept: int = 0
+    chunks_damaged: int = 0
 
 
-def _chunk_records(chunk: Chunk) -> List[Any]:
-    return breakup_chunk(chunk, validate_crc=True)
-
-
-class _Salvager:
-    """Copies the readable records of a damaged MCAP into a new Writer, one at a time."""
-
-    def __init__(self, writer: Writer) -> None:
-        self.writer = writer
-        self.schemas: Dict[int, Schema] = {}
-        self.schema_map: Dict[int, int] = {}
-        self.channel_map: Dict[int, int] = {}
-        self.topics: Dict[int, TopicInfo] = {}
-        self.custom: Dict[str, str] = {}
-        self.start: Optional[int] = None
-        self.end = 0
-        self.count = 0
-
-    def add(self, rec: Any) -> None:
-        w = self.writer
-        if isinstance(rec, Schema) and rec.id not in self.schema_map:
-            self.schemas[rec.id] = rec
-            self.schema_map[rec.id] = w.register_schema(rec.name, rec.encoding, bytes(rec.data))
-        elif isinstance(rec, Channel) and rec.id not in self.channel_map:
-            self.channel_map[rec.id] = w.register_channel(
-                rec.topic, rec.message_encoding, self.schema_map.get(rec.schema_id, 0),
-                dict(rec.metadata))
-            schema = self.schemas.get(rec.schema_id)
-            self.topics[rec.id] = TopicInfo(
-                name=rec.topic, msgtype=normalize_type(schema.name) if schema else '',
-                qos=parse_qos(rec.metadata.get('offered_qos_profiles', '')),
-                type_hash=rec.metadata.get('topic_type_hash', ''),
-                serialization_format=rec.message_encoding)
-        elif isinstance(rec, Message) and rec.channel_id in self.channel_map:
-            w.add_message(self.channel_map[rec.channel_id], rec.log_time, bytes(rec.data),
-                          rec.publish_time, rec.sequence)
-            self.topics[rec.channel_id].message_count += 1
-            self.count += 1
-            self.start = rec.log_time if self.start is None else min(self.start, rec.log_time)
-            self.end = max(self.end, rec.log_time)
-        elif isinstance(rec, Metadata) and rec.name == RUN_CONFIG_RECORD:
-            self.custom.update(rec.metadata)
-            w.add_metadata(rec.name, dict(rec.metadata))
-        elif isinstance(rec, Attachment):
-            w.add_attachment(rec.create_time, rec.log_time, rec.name, rec.media_type,
-                             bytes(rec.data))
+def _source_counts(bag_dir: Path) -> Optional[Dict[str, int]]:
+    """Per-topic counts of the source's metadata.yaml (a closed bag), None if unusable."""
+    meta = Path(bag_dir) / 'metadata.yaml'
+    if not meta.is_file():
+        return None
+    try:
+        info = load_metadata_yaml(meta)
+        return {str(t['topic_metadata']['name']): int(t.get('message_count', 0))
+                for t in info.get('topics_with_message_count') or []}
+    except (BagError, KeyError, TypeError, ValueError, OSError):
+        return None
 
 
 def recover_bag(bag_dir: Path, keep_original: bool = False,
                 out_dir: Optional[Path] = None) -> RecoverResult:
-    """Rebuild an indexed MCAP and metadata.yaml for a bag whose recorder was killed.
+    """Rebuild an indexed MCAP and metadata.yaml for a killed recorder or a damaged bag.
 
-    Streams every complete record of the bag's .mcap (the file may end in the middle of a
-    record; a chunk counts only when it decodes completely and its CRC matches) into a new
-    file next to it and renames that over the original (kept as ``*.mcap.orig`` with
-    ``keep_original``).  With ``out_dir`` (e.g. when the original's disk is full) the
-    recovered bag goes to that new directory instead and the original stays untouched.
-    Memory use does not grow with the bag.  Raises FileNotFoundError / OSError.
+    Walks the bag's .mcap record by record (``integrity.scan_mcap``): every intact chunk
+    before and after a damaged one is copied, and of a chunk that is cut off or does not
+    decompress to its end, the records before the damage; a chunk whose CRC does not match
+    is dropped whole (its damage cannot be located).  Each source chunk becomes one chunk
+    of the new file (the recorder's chunking is kept).  The new file replaces the original
+    (kept as ``*.mcap.orig`` with ``keep_original``); with ``out_dir`` the recovered bag
+    goes to that new directory and the original stays untouched.  Raises
+    FileNotFoundError / OSError.
     """
+    from . import integrity
     bag_dir = Path(bag_dir)
     candidates = sorted(p for p in bag_dir.glob('*.mcap'))
     if not candidates:
         raise FileNotFoundError(f'{bag_dir}: no .mcap file to recover')
     src = candidates[0]
+    yaml_counts = _source_counts(bag_dir)
+    scan = integrity.scan_mcap(src, keep_records=False)
     if out_dir is not None:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=False)
@@ -660,24 +771,68 @@ def recover_bag(bag_dir: Path, keep_original: bool = False,
     else:
         dst = src
     tmp = dst.with_suffix('.mcap.recovering')
-    truncated, error = False, ''
+    schema_map: Dict[int, int] = {}
+    channel_map: Dict[int, int] = {}
+    topics: Dict[int, TopicInfo] = {}
+    custom: Dict[str, str] = {}
+    start: Optional[int] = None
+    end, count, chunks_kept = 0, 0, 0
+    lost_idx: Dict[int, int] = {}
+    unknown_loss = False
     with open(tmp, 'wb') as handle:
-        writer = Writer(handle, compression=CompressionType.ZSTD)
+        writer = Writer(handle, compression=CompressionType.ZSTD, chunk_size=1 << 40)
         writer.start(profile='ros2', library=LIBRARY + ' (recovered)')
-        salvager = _Salvager(writer)
-        with open(src, 'rb') as source:
-            reader = StreamReader(source, skip_magic=False, emit_chunks=True,
-                                  validate_crcs=True, record_size_limit=None)
-            try:
-                for record in reader.records:
-                    items = _chunk_records(record) if isinstance(record, Chunk) else [record]
-                    for rec in items:
-                        salvager.add(rec)
-            except Exception as exc:  # noqa: BLE001 - any damage ends the readable part
-                truncated, error = True, f'{exc.__class__.__name__}: {exc}'
-        start = salvager.start or 0
-        files = [(dst.name, start, max(0, salvager.end - start), salvager.count)]
-        info = build_metadata(files, list(salvager.topics.values()), salvager.custom)
+
+        def channel_of(cid: int) -> int:
+            if cid not in channel_map:
+                ch = scan.channels[cid]
+                schema = scan.schemas.get(ch.schema_id)
+                if schema is not None and schema.id not in schema_map:
+                    schema_map[schema.id] = writer.register_schema(
+                        schema.name, schema.encoding, bytes(schema.data))
+                channel_map[cid] = writer.register_channel(
+                    ch.topic, ch.message_encoding,
+                    schema_map.get(ch.schema_id, 0), dict(ch.metadata))
+                topics[cid] = TopicInfo(
+                    name=ch.topic, msgtype=normalize_type(schema.name) if schema else '',
+                    qos=parse_qos(ch.metadata.get('offered_qos_profiles', '')),
+                    type_hash=ch.metadata.get('topic_type_hash', ''),
+                    serialization_format=ch.message_encoding)
+            return channel_map[cid]
+
+        for rec in scan.top_records:
+            if isinstance(rec, Metadata) and rec.name == RUN_CONFIG_RECORD:
+                custom.update(rec.metadata)
+                writer.add_metadata(rec.name, dict(rec.metadata))
+            elif isinstance(rec, Attachment):
+                writer.add_attachment(rec.create_time, rec.log_time, rec.name, rec.media_type,
+                                      bytes(rec.data))
+        for chunk in scan.chunks:
+            kept_here: Dict[int, int] = {}
+            for rec in integrity.chunk_records(src, chunk, scan.channels):
+                if not isinstance(rec, Message) or rec.channel_id not in scan.channels:
+                    continue
+                writer.add_message(channel_of(rec.channel_id), rec.log_time, bytes(rec.data),
+                                   rec.publish_time, rec.sequence)
+                topics[rec.channel_id].message_count += 1
+                kept_here[rec.channel_id] = kept_here.get(rec.channel_id, 0) + 1
+                count += 1
+                start = rec.log_time if start is None else min(start, rec.log_time)
+                end = max(end, rec.log_time)
+            if kept_here:
+                chunks_kept += 1
+            if not chunk.ok:
+                if chunk.index_counts:
+                    for cid, n in chunk.index_counts.items():
+                        lost_idx[cid] = lost_idx.get(cid, 0) + max(0, n - kept_here.get(cid, 0))
+                else:
+                    unknown_loss = True
+            writer.flush()   # one source chunk -> one chunk
+        for cid in scan.channels:   # topics with no message left still appear (0 messages)
+            channel_of(cid)
+        first = start or 0
+        files = [(dst.name, first, max(0, end - first), count)]
+        info = build_metadata(files, list(topics.values()), custom)
         writer.add_metadata('rosbag2', {'serialized_metadata': yamlout.dump(info)})
         writer.finish()
         handle.flush()
@@ -686,6 +841,18 @@ def recover_bag(bag_dir: Path, keep_original: bool = False,
         os.replace(src, src.with_suffix('.mcap.orig'))
     os.replace(tmp, dst)
     write_metadata_yaml(dst.parent, info)
-    return RecoverResult(dst.parent, dst, salvager.count,
-                         {t.name: t.message_count for t in salvager.topics.values()},
-                         truncated, error)
+    per_topic = {t.name: t.message_count for t in topics.values()}
+    lost: Dict[str, Optional[int]] = {}
+    for cid, t in topics.items():
+        if yaml_counts is not None and t.name in yaml_counts:
+            lost[t.name] = max(0, yaml_counts[t.name] - t.message_count)
+        elif unknown_loss:
+            lost[t.name] = None
+        else:
+            lost[t.name] = lost_idx.get(cid, 0)
+    damage = [d for d in scan.damage if d.kind != 'unfinished']
+    truncated = any(d.kind in ('truncated', 'unfinished') for d in scan.damage) or \
+        any(d.kind == 'chunk' and 'ends inside' in d.reason for d in scan.damage)
+    error = '; '.join(d.describe() for d in scan.damage)
+    return RecoverResult(dst.parent, dst, count, per_topic, truncated, error, lost, damage,
+                         chunks_kept, sum(1 for c in scan.chunks if not c.ok))

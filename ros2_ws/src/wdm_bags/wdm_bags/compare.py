@@ -17,7 +17,7 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from .analysis import RunMetrics, run_metrics
-from .bagfile import BagReader
+from .bagfile import BagReader, McapError
 from .decode import typestore_for
 
 STATE_TYPE = 'wdm_msgs/msg/ControllerState'
@@ -69,9 +69,14 @@ def _stamp(header) -> float:
     return header.stamp.sec + header.stamp.nanosec * 1e-9
 
 
-def load_run(bag: Path, label: str, progress: bool) -> RunData:
-    """Read a bag's ControllerState and ParameterEstimates streams."""
-    reader = BagReader(bag)
+def load_run(bag: Path, label: str, progress: bool, skip_damaged: bool = False) -> RunData:
+    """Read a bag's ControllerState and ParameterEstimates streams (BagDamagedError on a
+    damaged bag unless skip_damaged)."""
+    reader = BagReader(bag, skip_damaged=skip_damaged)
+    if reader.damage:
+        from .integrity import summary_of
+        print(f'compare: {bag} is damaged; --skip-damaged: using only the intact data:\n'
+              f'{summary_of(reader.damage)}', file=sys.stderr, flush=True)
     state_topics = [t.name for t in reader.topics.values() if t.msgtype == STATE_TYPE]
     est_topics = [t.name for t in reader.topics.values() if t.msgtype == ESTIMATES_TYPE]
     if not state_topics:
@@ -165,8 +170,8 @@ def _plot_side_by_side(runs: List[RunData], metrics: List[RunMetrics], out: Path
     fig, axes = plt.subplots(1, 2, figsize=(12, 4))
     for m in metrics:
         ks = [c.cycle for c in m.cycles]
-        axes[0].plot(ks, [c.rms_error_deg for c in m.cycles], 'o-', label=m.label)
-        axes[1].plot(ks, [c.max_error_deg for c in m.cycles], 'o-', label=m.label)
+        axes[0].plot(ks, [_nan(c.rms_error_deg) for c in m.cycles], 'o-', label=m.label)
+        axes[1].plot(ks, [_nan(c.max_error_deg) for c in m.cycles], 'o-', label=m.label)
     axes[0].set_ylabel('RMS error (deg)')
     axes[1].set_ylabel('max |error| (deg)')
     for ax in axes:
@@ -181,7 +186,7 @@ def _plot_side_by_side(runs: List[RunData], metrics: List[RunMetrics], out: Path
         tk = run.t[sel] - run.t[sel][0]
         ax.plot(tk, np.degrees(run.theta_d[sel]), 'k--', lw=1.0, label='command')
         ax.plot(tk, np.degrees(run.theta[sel]), 'b-', lw=1.0, label='actual')
-        ax.set_title(f'{run.label}: last cycle, RMS {m.cycles[-1].rms_error_deg:.2f} deg')
+        ax.set_title(f'{run.label}: last cycle, RMS {_fmt(m.cycles[-1].rms_error_deg, 2)} deg')
         ax.set_ylabel('deg')
     axes[-1, 0].set_xlabel('time in cycle (s)')
     axes[0, 0].legend()
@@ -196,26 +201,32 @@ def _fmt(x: Optional[float], digits: int = 3) -> str:
     return '-' if x is None else f'{x:.{digits}f}'
 
 
+def _nan(x: Optional[float]) -> float:
+    return float('nan') if x is None else x
+
+
 def write_report(runs: List[RunData], metrics: List[RunMetrics], plots: Dict[str, List[str]],
                  out: Path) -> Path:
     d = metrics[0].definitions
     lines = ['# Tracking comparison', '',
              f'Generated {time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())} by '
              '`wdm_bags compare`.', '',
-             '| run | bag | experiment | git revision | cycles | RMS error (deg) | '
-             'max error (deg) | steady state from cycle | time to steady state (s) | '
+             '| run | bag | experiment | git revision | cycles | safe-hold steps | '
+             'RMS error (deg) | max error (deg) | steady state from cycle | time to steady state (s) | '
              'steady-state RMS (deg) |',
-             '|---|---|---|---|---|---|---|---|---|---|']
+             '|---|---|---|---|---|---|---|---|---|---|---|']
     for run, m in zip(runs, metrics):
         lines.append(
             f'| {m.label} | `{run.bag}` | {run.info.get("wdm.experiment", "-")} | '
             f'{run.info.get("wdm.git_revision", "-")[:12] or "-"} | {len(m.cycles)} | '
+            f'{m.hold_steps} | '
             f'{_fmt(m.rms_error_deg)} | {_fmt(m.max_error_deg)} | '
             f'{m.steady_state_cycle if m.steady_state_cycle is not None else "-"} | '
             f'{_fmt(m.time_to_steady_state_s, 1)} | {_fmt(m.steady_state_rms_deg)} |')
     lines += ['', '## Definitions', '',
               '- error e = theta_d - theta (ControllerState), in deg; one cycle = one value '
-              'of ControllerState.maneuver_cycle.',
+              'of ControllerState.maneuver_cycle; RMS, max and settling over the valid steps '
+              '(finite e); safe-hold steps (e = NaN) are counted separately.',
               f'- settling time of a cycle: seconds from its first sample until |e| stays '
               f'within +-{d["band_deg"]} deg to the end of the cycle ("-" = never).',
               f'- steady state: the first cycle from which every cycle RMS <= '
@@ -231,12 +242,14 @@ def write_report(runs: List[RunData], metrics: List[RunMetrics], plots: Dict[str
         for key in sorted(run.info):
             if key.startswith('wdm.') or not key.startswith('_'):
                 lines.append(f'- {key}: `{run.info[key]}`')
-        lines += ['', '| cycle | start (s) | RMS (deg) | max (deg) | settling (s) | '
-                  'estimates at cycle end |', '|---|---|---|---|---|---|']
+        lines += ['', '| cycle | start (s) | valid steps | safe-hold steps | RMS (deg) | '
+                  'max (deg) | settling (s) | estimates at cycle end |',
+                  '|---|---|---|---|---|---|---|---|']
         for c in m.cycles:
             est = ', '.join(f'{k}={v:.4g}' for k, v in c.estimates_at_end.items()) or '-'
-            lines.append(f'| {c.cycle} | {c.t_start_s:.2f} | {c.rms_error_deg:.3f} | '
-                         f'{c.max_error_deg:.3f} | {_fmt(c.settling_time_s, 2)} | {est} |')
+            lines.append(f'| {c.cycle} | {c.t_start_s:.2f} | {c.samples} | {c.hold_steps} | '
+                         f'{_fmt(c.rms_error_deg)} | {_fmt(c.max_error_deg)} | '
+                         f'{_fmt(c.settling_time_s, 2)} | {est} |')
         lines += [''] + [f'![{p}]({p})' for p in plots.get(m.label, [])] + ['']
     path = out / 'report.md'
     path.write_text('\n'.join(lines) + '\n')
@@ -253,6 +266,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument('--abs-tol-deg', type=float, default=0.05,
                    help='steady-state absolute tolerance (deg)')
     p.add_argument('--no-plots', action='store_true', help='only report.md and summary.json')
+    p.add_argument('--skip-damaged', action='store_true',
+                   help='use the intact chunks of a damaged bag instead of refusing it')
     bar = p.add_mutually_exclusive_group()
     bar.add_argument('--progress', action='store_true', help='always show the progress bar')
     bar.add_argument('--no-progress', action='store_true', help='never show it')
@@ -271,9 +286,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     runs, metrics = [], []
     for bag, label in zip(args.bags, labels):
         try:
-            run = load_run(Path(bag), label, show)
-        except (ValueError, OSError) as exc:
-            print(f'compare: {exc}', file=sys.stderr)
+            run = load_run(Path(bag), label, show, args.skip_damaged)
+        except (ValueError, OSError, McapError) as exc:
+            print(f'compare: {str(exc) or exc.__class__.__name__}', file=sys.stderr)
             return 1
         runs.append(run)
         metrics.append(run_metrics(label, run.t, run.e, run.cycle, run.est_t, run.estimates,
@@ -287,9 +302,14 @@ def main(argv: Optional[List[str]] = None) -> int:
     report = write_report(runs, metrics, plots, out)
     (out / 'summary.json').write_text(json.dumps([m.to_dict() for m in metrics], indent=1))
     for m in metrics:
-        print(f'{m.label}: {len(m.cycles)} cycles, RMS {m.rms_error_deg:.3f} deg, max '
-              f'{m.max_error_deg:.3f} deg, steady state from cycle {m.steady_state_cycle} '
+        print(f'{m.label}: {len(m.cycles)} cycles, RMS {_fmt(m.rms_error_deg)} deg, max '
+              f'{_fmt(m.max_error_deg)} deg over the valid steps, {m.hold_steps} safe-hold '
+              f'steps (e = NaN), steady state from cycle {m.steady_state_cycle} '
               f'(t = {_fmt(m.time_to_steady_state_s, 1)} s)')
+        for c in m.cycles:
+            print(f'  cycle {c.cycle}: RMS {_fmt(c.rms_error_deg)} deg, max '
+                  f'{_fmt(c.max_error_deg)} deg over {c.samples} steps'
+                  + (f', {c.hold_steps} safe-hold steps' if c.hold_steps else ''))
     print(f'compare: wrote {report}')
     return 0
 

@@ -4,7 +4,11 @@ Plays our bags and rosbag2's own (metadata versions 4..9).  Messages are publish
 recorded serialized bytes, in log-time order, at ``t_wall = t0 + (t_log - t_start) / rate``
 (sleep, then a short busy-wait for the last ``--spin-us``).  A topic whose message type is not
 installed is reported by type name and skipped; the rest is played (exit code 1 only when
-nothing at all can be played).
+nothing at all can be played).  Subscribers already running when play starts get the bag
+from its first message: before it, the player waits (at most ``--match-timeout`` s, 5 by
+default) until its publishers have matched every compatible subscription discovered in the
+graph, then ``--delay`` s for the subscribers' side of the match.  A damaged bag is refused
+(exit 2, naming file, offset and time range of the damage) unless ``--skip-damaged``.
 """
 
 import argparse
@@ -17,7 +21,7 @@ from typing import Dict, List, Optional, Tuple
 
 from . import bagfile as bf
 from .cliargs import split_ros_args
-from .player import play_once, publisher_qos, wait_for_subscribers
+from .player import play_once, publisher_qos, wait_for_discovered, wait_for_subscribers
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,7 +39,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help='publish /clock (rosgraph_msgs/Clock) at HZ (default 100) with the '
                         'bag time; a recorded /clock is then not replayed')
     p.add_argument('-d', '--delay', type=float, default=0.5,
-                   help='seconds to wait after creating the publishers (discovery)')
+                   help='seconds to wait after the matching, before the first message')
+    p.add_argument('--match-timeout', type=float, default=5.0,
+                   help='wait at most this long for the subscribers already in the graph '
+                        'to match (0 = do not wait)')
+    p.add_argument('--skip-damaged', action='store_true',
+                   help='play the intact chunks of a damaged bag instead of refusing it')
     p.add_argument('--wait-subscribers', type=float, default=0.0,
                    help='wait up to this many seconds for a subscriber on every topic')
     p.add_argument('--subscribers', type=int, default=1,
@@ -106,10 +115,15 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = build_parser().parse_args(ours)
     try:
         remaps = parse_remaps(args.remap)
-        reader = bf.BagReader(Path(args.bag))
+        reader = bf.BagReader(Path(args.bag), skip_damaged=args.skip_damaged)
     except (ValueError, OSError, bf.McapError) as exc:
-        print(f'play: {exc}', file=sys.stderr)
+        print(f'play: {str(exc) or exc.__class__.__name__}', file=sys.stderr)
         return 2
+    if reader.damage:
+        from .integrity import summary_of
+        print(f'play: {args.bag} is damaged; --skip-damaged: playing only the intact data '
+              f'({reader.message_count} messages):\n{summary_of(reader.damage)}',
+              file=sys.stderr, flush=True)
     if args.info:
         print_info(reader)
         return 0
@@ -138,6 +152,14 @@ def main(argv: Optional[List[str]] = None) -> int:
         from rclpy.qos import QoSProfile
         from rosgraph_msgs.msg import Clock
         clock_pub = node.create_publisher(Clock, '/clock', QoSProfile(depth=10))
+    if args.match_timeout > 0:
+        print(f'play: waiting at most {args.match_timeout:.1f} s for the subscribers in the '
+              f'graph to match, then {max(0.0, args.delay):.1f} s', file=sys.stderr, flush=True)
+        t_wait = time.monotonic()
+        seen, pending = wait_for_discovered(node, pubs, args.match_timeout, stop)
+        print(f'play: {seen} subscriber(s) matched after {time.monotonic() - t_wait:.2f} s'
+              + (f'; still unmatched on {", ".join(pending)}' if pending else ''),
+              file=sys.stderr, flush=True)
     wait_for_subscribers(pubs, args.wait_subscribers, stop, args.subscribers)
     time.sleep(max(0.0, args.delay))
     print(f'play: {reader.path}: {len(pubs)} topics at rate {args.rate}', file=sys.stderr,

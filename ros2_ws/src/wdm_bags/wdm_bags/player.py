@@ -25,6 +25,36 @@ def publisher_qos(offers: List[Dict]):
                       durability=durability)
 
 
+def wait_for_discovered(node, pubs, timeout: float, stop, min_s: float = 0.3):
+    """Wait until every publisher has matched each QoS-compatible subscription the graph
+    shows on its topic (subscribers already running when play starts), at least ``min_s``
+    s (discovery of the running participants) and at most ``timeout`` s.
+
+    Returns (subscriptions seen, topics still unmatched at the timeout).
+    """
+    from rclpy.qos import QoSCompatibility, qos_check_compatible
+    t0 = time.monotonic()
+    while True:
+        total, pending = 0, []
+        for pub in pubs.values():
+            infos = node.get_subscriptions_info_by_topic(pub.topic_name)
+            wanted = 0
+            for info in infos:
+                try:
+                    ok = qos_check_compatible(pub.qos_profile, info.qos_profile)[0] != \
+                        QoSCompatibility.ERROR
+                except Exception:  # noqa: BLE001 - an odd reported profile: count it
+                    ok = True
+                wanted += int(ok)
+            total += wanted
+            if pub.get_subscription_count() < wanted:
+                pending.append(pub.topic_name)
+        elapsed = time.monotonic() - t0
+        if stop['flag'] or (not pending and elapsed >= min_s) or elapsed >= timeout:
+            return total, pending
+        time.sleep(0.02)
+
+
 def wait_for_subscribers(pubs, timeout: float, stop, needed: int = 1) -> None:
     deadline = time.monotonic() + timeout
     while timeout > 0 and not stop['flag'] and time.monotonic() < deadline:

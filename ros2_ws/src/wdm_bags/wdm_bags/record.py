@@ -141,6 +141,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         deadline = time.monotonic() + 0.3
         while not rec.error and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.02)
+        if not rec.error:
+            rec.close_pending()
     finally:
         for sub in rec.subs:
             node.destroy_subscription(sub)

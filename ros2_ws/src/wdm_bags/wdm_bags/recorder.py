@@ -24,6 +24,7 @@ RIG_TYPES = {
 RIG_TOPICS = list(RIG_TYPES)
 SUB_DEPTH = 10000          # 10 s of the encoder at 1 kHz queued in the middleware
 DRAIN_BATCH = 10000
+PENDING_LIMIT_S = 2.0    # hold a topic's early messages this long for its publishers to show
 
 
 def _import_type(msgtype: str):
@@ -48,18 +49,27 @@ def _hash_str(type_hash) -> str:
 
 
 class Recorder:
-    """The recording node's wiring: discovery timer, raw subscriptions, the BagWriter."""
+    """The recording node's wiring: discovery timer, raw subscriptions, the BagWriter.
+
+    A topic's MCAP channel (and its metadata.yaml entry, from the same TopicInfo) is created
+    once, when its publishers are known: at the discovery poll that first sees them, or at
+    its first message, whichever comes first; ``offered_qos_profiles`` is then what those
+    publishers offer (one profile per publisher, as rosbag2 writes it) and never changes.
+    A pre-subscribed topic's messages that arrive before any publisher is visible in the
+    graph are held (``pending``) and written once the channel exists.
+    """
 
     def __init__(self, node, writer: bf.BagWriter, select) -> None:
         self.node = node
         self.writer = writer
         self.select = select
-        self.channels: Dict[str, int] = {}
+        self.channels: Dict[str, int] = {}       # topic -> channel id (created channels)
+        self.subscribed: Dict[str, Dict] = {}    # topic -> {'msgtype', 'type_hash', 'since'}
+        self.pending: Dict[str, List] = {}       # topic -> [(recv ns, data, sent ns)] before its channel
         self.subs = []
         self.skipped: Dict[str, str] = {}
         self.error: Optional[str] = None
         self.matched: Dict[str, int] = {}
-        self.assumed_offers: set = set()   # pre-subscribed topics whose offers are still the rig's defaults
 
     def report_matches(self) -> None:
         """Print 'record: matched TOPIC (N publishers)' when a topic's matched count changes
@@ -72,10 +82,12 @@ class Recorder:
                       file=sys.stderr, flush=True)
 
     def discover(self) -> None:
-        """Subscribe to newly seen selected topics; note the offers of new publishers."""
+        """Subscribe to newly seen selected topics; create the channels of topics whose
+        publishers are now known; write out held messages that waited too long."""
         for topic, types in self.node.get_topic_names_and_types():
-            if topic in self.channels:
-                self._merge_offers(topic)
+            if topic in self.subscribed:
+                if topic not in self.channels:
+                    self.ensure_channel(topic)
                 continue
             if topic in self.skipped or not self.select(topic):
                 continue
@@ -92,11 +104,17 @@ class Recorder:
                 continue
             offers = [_qos_dict(p.qos_profile) for p in pubs]
             self.subscribe(topic, msgtype, cls, offers, _hash_str(pubs[0].topic_type_hash))
+            self.ensure_channel(topic)
+        for topic in list(self.pending):
+            if topic not in self.channels and \
+                    time.monotonic() - self.subscribed[topic]['since'] > PENDING_LIMIT_S:
+                self.ensure_channel(topic, force=True)
 
     def presubscribe(self) -> None:
-        """Subscribe to the selected rig topics right away (known types and offers)."""
+        """Subscribe to the selected rig topics right away (known types), so a fast run is
+        recorded from its first message; their channels come when the publishers do."""
         for topic, (msgtype, durability) in RIG_TYPES.items():
-            if not self.select(topic) or topic in self.channels:
+            if not self.select(topic) or topic in self.subscribed:
                 continue
             try:
                 cls = _import_type(msgtype)
@@ -105,11 +123,11 @@ class Recorder:
             from wdm_ros.topics import estimates_qos, rig_qos
             offer = _qos_dict(estimates_qos() if durability == 'transient_local' else rig_qos())
             self.subscribe(topic, msgtype, cls, [offer], '')
-            self.assumed_offers.add(topic)
 
     def subscribe(self, topic: str, msgtype: str, cls, offers: List[Dict],
                   type_hash: str) -> None:
-        """Register the topic in the bag and create its raw subscription."""
+        """Create the topic's raw subscription, its QoS adapted to ``offers`` (the channel
+        is created later, by ensure_channel)."""
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
         reliable = all(o['reliability'] == 'reliable' for o in offers)
         latched = all(o['durability'] == 'transient_local' for o in offers)
@@ -119,51 +137,77 @@ class Recorder:
                          else ReliabilityPolicy.BEST_EFFORT),
             durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
                         else DurabilityPolicy.VOLATILE))
+        self.subscribed[topic] = {'msgtype': msgtype, 'type_hash': type_hash,
+                                  'fallback': list(offers), 'since': time.monotonic()}
+        holder: Dict = {}
+        sub = self.node.create_subscription(cls, topic, self._callback(topic, cls, holder),
+                                            qos, raw=True)
+        holder['sub'] = sub
+        self.subs.append(sub)
+        print(f'record: subscribed to {topic} [{msgtype}]', file=sys.stderr, flush=True)
+
+    def ensure_channel(self, topic: str, force: bool = False) -> Optional[int]:
+        """The topic's channel id; creates the channel from the publishers' current offers.
+
+        None while no publisher is visible (unless ``force``: then the offers assumed at
+        subscription, for a topic whose publisher went away before discovery saw it).
+        """
+        cid = self.channels.get(topic)
+        if cid is not None:
+            return cid
+        entry = self.subscribed[topic]
+        pubs = self.node.get_publishers_info_by_topic(topic)
+        if pubs:
+            offers = [_qos_dict(p.qos_profile) for p in pubs]
+            type_hash = entry['type_hash'] or _hash_str(pubs[0].topic_type_hash)
+        elif force:
+            offers, type_hash = entry['fallback'], entry['type_hash']
+            print(f'record: {topic}: no publisher visible; the bag states the assumed QoS',
+                  file=sys.stderr, flush=True)
+        else:
+            return None
+        msgtype = entry['msgtype']
         try:
             encoding, text = bf.message_definition(msgtype)
         except bf.MissingDefinitionError as exc:
             print(f'record: no .msg definition for {exc} ({topic}); the bag will not be '
                   f'self-describing for it', file=sys.stderr, flush=True)
             encoding, text = 'unknown', ''
-        type_hash = type_hash or bf.type_hash_from_share(msgtype)
-        info = bf.TopicInfo(name=topic, msgtype=msgtype, qos=_dedup(offers),
-                            type_hash=type_hash, schema_encoding=encoding,
-                            schema_text=text)
+        info = bf.TopicInfo(name=topic, msgtype=msgtype, qos=offers,
+                            type_hash=type_hash or bf.type_hash_from_share(msgtype),
+                            schema_encoding=encoding, schema_text=text)
         try:
             cid = self.writer.add_topic(info)
+            self.channels[topic] = cid
+            for recv, data, sent in self.pending.pop(topic, []):
+                self.writer.write(cid, recv, data, sent)
         except bf.BagWriteError as exc:
             self.error = str(exc)
-            return
-        self.channels[topic] = cid
-        holder: Dict = {}
-        sub = self.node.create_subscription(cls, topic, self._callback(cid, cls, holder), qos,
-                                            raw=True)
-        holder['sub'] = sub
-        self.subs.append(sub)
-        print(f'record: subscribed to {topic} [{msgtype}]', file=sys.stderr, flush=True)
+            return None
+        return cid
 
-    def _merge_offers(self, topic: str) -> None:
-        """Keep the offers of publishers seen later (metadata.yaml lists them all)."""
-        info = self.writer.topics[self.channels[topic]]
-        pubs = self.node.get_publishers_info_by_topic(topic)
-        if pubs and topic in self.assumed_offers:
-            info.qos.clear()   # the real publishers' offers replace the assumed rig QoS
-            self.assumed_offers.discard(topic)
-        for pub in pubs:
-            offer = _qos_dict(pub.qos_profile)
-            if offer not in info.qos:
-                info.qos.append(offer)
-            if not info.type_hash:
-                info.type_hash = _hash_str(pub.topic_type_hash)
+    def close_pending(self) -> None:
+        """Before closing: write what is still held (channels with the assumed offers)."""
+        for topic in list(self.pending):
+            self.ensure_channel(topic, force=True)
 
-    def _callback(self, cid: int, cls, holder: Dict):
+    def _callback(self, topic: str, cls, holder: Dict):
         writer = self.writer
 
         def store(data, msg_info) -> bool:
             recv = msg_info.get('received_timestamp', 0) if msg_info else 0
             sent = msg_info.get('source_timestamp', 0) if msg_info else 0
+            recv = recv or time.time_ns()
+            cid = self.channels.get(topic)
+            if cid is None:
+                cid = self.ensure_channel(topic)
+                if cid is None:
+                    if self.error:
+                        return False
+                    self.pending.setdefault(topic, []).append((recv, bytes(data), sent or recv))
+                    return True
             try:
-                writer.write(cid, recv or time.time_ns(), data, sent or recv)
+                writer.write(cid, recv, data, sent or recv)
             except bf.BagWriteError as exc:
                 self.error = str(exc)
                 return False
@@ -184,13 +228,3 @@ class Recorder:
                 if taken is None or not store(taken[0], taken[1]):
                     return
         return on_message
-
-
-def _dedup(items: List[Dict]) -> List[Dict]:
-    out: List[Dict] = []
-    for item in items:
-        if item not in out:
-            out.append(item)
-    return out
-
-

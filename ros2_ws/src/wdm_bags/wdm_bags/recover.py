@@ -1,7 +1,9 @@
 """`ros2 run wdm_bags recover DIR`: rebuild a readable bag after SIGKILL / power loss / full disk.
 
-Reads every complete record of the bag's .mcap (the file may stop in the middle of a chunk),
-writes a new indexed MCAP in its place and a version-9 metadata.yaml.  Pure Python.
+Walks the bag's .mcap record by record, checking every chunk's CRC: copies every intact
+chunk before and after a damaged one (and the records of a cut-off chunk up to the cut),
+one source chunk per new chunk, writes a new indexed MCAP in its place and a version-9
+metadata.yaml, and prints the messages kept and lost per topic.  Pure Python.
 """
 
 import argparse
@@ -26,10 +28,22 @@ def main(argv: Optional[List[str]] = None) -> int:
     except (FileNotFoundError, OSError) as exc:
         print(f'recover: {exc}', file=sys.stderr)
         return 1
-    state = f'the file was cut off ({res.error})' if res.truncated else 'the file was complete'
-    print(f'recover: {res.bag_dir}: {state}; recovered {res.message_count} messages')
+    if res.damage:
+        print(f'recover: {args.bag}: {len(res.damage)} damaged part(s) skipped:')
+        for d in res.damage:
+            print(f'  - {d.describe()}')
+    elif res.truncated:
+        print(f'recover: {args.bag}: the recording was not closed (no summary); every '
+              f'complete chunk is kept')
+    else:
+        print(f'recover: {args.bag}: no damage found')
+    unknown = any(v is None for v in res.lost.values())
+    total_lost = sum(v for v in res.lost.values() if v)
+    print(f'recover: kept {res.message_count} messages in {res.chunks_kept} chunks; lost '
+          f'{total_lost}{" + an unknown number (a chunk cut off before its index)" if unknown else ""}')
     for topic, count in sorted(res.per_topic.items()):
-        print(f'  {topic}: {count}')
+        lost = res.lost.get(topic)
+        print(f'  {topic}: kept {count}, lost {"unknown" if lost is None else lost}')
     print(f'recover: wrote {res.mcap_path} and {res.bag_dir / "metadata.yaml"}')
     return 0
 

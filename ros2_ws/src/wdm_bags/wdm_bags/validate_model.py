@@ -29,11 +29,11 @@ WING_ANGLE_TYPE = 'wdm_msgs/msg/WingAngle'
 _ANGLE_FIELDS = {'angle_offset', 'psi', 'gamma', 'stall_angle'}
 
 
-def read_open_loop(bag: Path, start_s: float = 0.0, duration_s: float = 0.0
-                   ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def read_open_loop(bag: Path, start_s: float = 0.0, duration_s: float = 0.0,
+                   skip_damaged: bool = False) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(t_phi (s), phi (rad), t_theta (s), theta (rad)) from a bag; times from header stamps,
     relative to the first encoder sample; optionally cut to [start_s, start_s + duration_s]."""
-    reader = BagReader(bag)
+    reader = BagReader(bag, skip_damaged=skip_damaged)
     enc = [t.name for t in reader.topics.values() if t.msgtype == ENCODER_TYPE]
     wing = [t.name for t in reader.topics.values() if t.msgtype == WING_ANGLE_TYPE]
     if not enc or not wing:
@@ -183,6 +183,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument('--phi-hold', choices=['linear', 'zoh'], default='linear',
                    help='phi between samples: linear interpolation or zero-order hold')
     p.add_argument('--out', help='directory for validation.png and validation.json')
+    p.add_argument('--skip-damaged', action='store_true',
+                   help='use the intact chunks of a damaged bag instead of refusing it')
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
     try:
         from wdm_core.errors import ConfigError
@@ -194,7 +196,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         plant = PlantModel(load_plant_params(args.plant_params),
                            load_test_model(args.test_model))
-        t_phi, phi, t, theta = read_open_loop(Path(args.bag), args.start, args.duration)
+        t_phi, phi, t, theta = read_open_loop(Path(args.bag), args.start, args.duration,
+                                             args.skip_damaged)
     except (ConfigError, ValueError, OSError) as exc:
         print(f'validate_model: {exc}', file=sys.stderr)
         return 2

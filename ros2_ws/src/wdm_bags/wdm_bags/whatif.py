@@ -88,12 +88,14 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument('--set', action='append', default=[], metavar='NAME:=VALUE',
                    help='extra controller parameter (-p NAME:=VALUE); repeatable')
     p.add_argument('--experiment', default='', help='experiment name stored in the new bag')
+    p.add_argument('--skip-damaged', action='store_true',
+                   help='replay the intact chunks of a damaged source bag instead of refusing it')
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
 
     try:
-        source = BagReader(Path(args.bag))
+        source = BagReader(Path(args.bag), skip_damaged=args.skip_damaged)
     except (OSError, ValueError) as exc:
-        print(f'whatif: {exc}', file=sys.stderr)
+        print(f'whatif: {str(exc) or exc.__class__.__name__}', file=sys.stderr)
         return 2
     if args.encoder_topic not in source.topics:
         print(f'whatif: {args.bag} has no {args.encoder_topic}', file=sys.stderr)
@@ -153,7 +155,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         play = subprocess.run([str(play_exe), str(args.bag), '--topics', args.encoder_topic,
                                '--clock', '100', '--rate', str(args.rate),
                                '--wait-subscribers', '20', '--subscribers', '2',
-                               '--delay', '0.5'])
+                               '--delay', '0.5']
+                              + (['--skip-damaged'] if args.skip_damaged else []))
         time.sleep(1.0)
         if play.returncode != 0:
             print('whatif: the replay failed', file=sys.stderr)
