@@ -63,3 +63,77 @@ def run(cmd, env, timeout=60, **kw):
 @pytest.fixture(scope='session')
 def py():
     return sys.executable
+
+
+# ------------------------------------------------------------------ the users' readers
+def _plain(value):
+    """A message (rosbags dataclass or mcap_ros2 dynamic object) as nested plain values."""
+    import math
+    import numpy as np
+    import dataclasses
+    if dataclasses.is_dataclass(value):
+        # ROS 2 field names are lower case; UPPER_CASE names are constants, __msgtype__ rosbags'
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)
+                if f.name[:1].islower()}
+    if hasattr(value, '__slots__') and not isinstance(value, (str, bytes)):
+        return {k: _plain(getattr(value, k)) for k in value.__slots__}
+    if isinstance(value, np.ndarray):
+        return [_plain(v) for v in value.tolist()]
+    if isinstance(value, (list, tuple, bytes, bytearray)):
+        return [_plain(v) for v in value]
+    if isinstance(value, float) and math.isnan(value):
+        return 'NaN'
+    if isinstance(value, np.generic):
+        return _plain(value.item())
+    return value
+
+
+def check_user_readers(bag: Path) -> dict:
+    """Assert what a user's standard readers see in a bag directory, and return the counts:
+    every MCAP channel's offered_qos_profiles equals metadata.yaml's; rosbags.rosbag2.Reader
+    and rosbags.highlevel.AnyReader yield exactly metadata.yaml's count for every topic; the
+    messages AnyReader decodes equal mcap_ros2's, message by message."""
+    import yaml
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import Reader
+    from wdm_bags.bagfile import parse_qos
+    bag = Path(bag)
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    want = {t['topic_metadata']['name']: t['message_count']
+            for t in meta['topics_with_message_count']}
+    yaml_qos = {t['topic_metadata']['name']: parse_qos(t['topic_metadata']['offered_qos_profiles'])
+                for t in meta['topics_with_message_count']}
+    mcap_path = bag / meta['relative_file_paths'][0]
+    decoded_mcap = {}
+    with open(mcap_path, 'rb') as handle:
+        reader = make_reader(handle, decoder_factories=[DecoderFactory()])
+        for channel in reader.get_summary().channels.values():
+            assert parse_qos(channel.metadata['offered_qos_profiles']) == yaml_qos[channel.topic], \
+                channel.topic
+            assert yaml_qos[channel.topic], f'{channel.topic}: no offered QoS recorded'
+        for _schema, channel, msg, obj in reader.iter_decoded_messages(log_time_order=True):
+            decoded_mcap.setdefault(channel.topic, []).append((msg.log_time, _plain(obj)))
+    with Reader(bag) as r:
+        got = {}
+        for conn, _t, _d in r.messages():
+            got[conn.topic] = got.get(conn.topic, 0) + 1
+    assert {k: got.get(k, 0) for k in want} == want, 'rosbags.rosbag2.Reader'
+    decoded_any = {}
+    with AnyReader([bag]) as r:
+        for conn, t, data in r.messages():
+            decoded_any.setdefault(conn.topic, []).append(
+                (t, _plain(r.deserialize(data, conn.msgtype))))
+    assert {k: len(decoded_any.get(k, [])) for k in want} == want, 'rosbags AnyReader'
+    for topic, items in decoded_any.items():
+        # same messages; order among equal log times may differ between the readers
+        assert sorted(items, key=repr) == sorted(decoded_mcap[topic], key=repr), topic
+    return want
+
+
+@pytest.fixture(scope='session')
+def user_readers():
+    pytest.importorskip('mcap_ros2')
+    pytest.importorskip('rosbags')
+    return check_user_readers

@@ -37,6 +37,13 @@ def _wait_matched(pub, proc, timeout=20.0):
     raise AssertionError('the recorder never subscribed')
 
 
+def _graph_offer(q):
+    return bf.make_qos(int(q.history), q.depth, int(q.reliability), int(q.durability),
+                       q.deadline.nanoseconds, q.lifespan.nanoseconds, int(q.liveliness),
+                       q.liveliness_lease_duration.nanoseconds,
+                       q.avoid_ros_namespace_conventions)
+
+
 def _same_payload(recorded: bytes, sent: bytes) -> bool:
     """The recorded bytes are the serialized message, plus only the zero padding DDS adds
     to make the CDR payload a multiple of 4 bytes (Fast DDS sends it; rosbag2 stores it)."""
@@ -58,7 +65,8 @@ def _encoder_msgs(n):
 
 
 @pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
-def test_record_reads_back_the_same_bytes(tmp_path, exe, ros_env, rclpy_context, signum):
+def test_record_reads_back_the_same_bytes(tmp_path, exe, ros_env, rclpy_context, signum,
+                                          user_readers):
     from wdm_msgs.msg import EncoderReading
     params = tmp_path / 'controller.yaml'
     params.write_text('adaptive_controller:\n  ros__parameters:\n    kp: 180.0\n')
@@ -76,6 +84,8 @@ def test_record_reads_back_the_same_bytes(tmp_path, exe, ros_env, rclpy_context,
             pub.publish(m)
             time.sleep(0.002)
         time.sleep(0.5)
+        offered = [_graph_offer(p.qos_profile)
+                   for p in node.get_publishers_info_by_topic('/wdm/encoder')]
         proc.send_signal(signum)
         out, err = proc.communicate(timeout=20)
     finally:
@@ -97,6 +107,12 @@ def test_record_reads_back_the_same_bytes(tmp_path, exe, ros_env, rclpy_context,
     assert info.type_hash == bf.type_hash_from_share('wdm_msgs/msg/EncoderReading') != ''
     assert info.qos[0]['reliability'] == 'reliable'
     assert info.qos[0]['durability'] == 'volatile'
+    # the pre-subscribed topic's channel and metadata.yaml state what the publisher offered
+    # (as the graph reports it), not the QoS the recorder assumed before it existed
+    assert info.qos == offered
+    assert bf.parse_qos(meta['topics_with_message_count'][0]['topic_metadata']
+                        ['offered_qos_profiles']) == offered
+    assert user_readers(bag) == {'/wdm/encoder': 300}
     cd = reader.custom_data
     assert cd['wdm.experiment'] == 'readback' and cd['wdm.test_model'] == 'delta_wing'
     assert cd['operator'] == 'test' and len(cd['wdm.git_revision']) >= 40
@@ -104,7 +120,7 @@ def test_record_reads_back_the_same_bytes(tmp_path, exe, ros_env, rclpy_context,
 
 
 def test_kill_9_then_recover_loses_at_most_about_a_second(tmp_path, exe, ros_env,
-                                                          rclpy_context):
+                                                          rclpy_context, user_readers):
     from wdm_msgs.msg import EncoderReading
     bag = tmp_path / 'killed'
     proc = _start_recorder(exe, ros_env, '-o', bag, '/wdm/encoder')
@@ -133,7 +149,7 @@ def test_kill_9_then_recover_loses_at_most_about_a_second(tmp_path, exe, ros_env
     res = subprocess.run([str(exe('recover')), str(bag)], env=ros_env, capture_output=True,
                          text=True, timeout=60)
     assert res.returncode == 0, res.stderr
-    assert 'recovered' in res.stdout
+    assert f'/wdm/encoder: kept ' in res.stdout
     reader = bf.BagReader(bag)
     got = list(reader.messages())
     n = len(got)
@@ -144,6 +160,7 @@ def test_kill_9_then_recover_loses_at_most_about_a_second(tmp_path, exe, ros_env
     assert lost_window_s <= 1.2, f'lost {len(sent_at) - n} messages ({lost_window_s:.2f} s)'
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['message_count'] == n
+    assert user_readers(bag) == {'/wdm/encoder': n}       # the recovered bag, in rosbags
 
 
 def test_unwritable_output_is_refused_with_a_clear_message(exe, ros_env):

@@ -127,7 +127,8 @@ def test_open_loop_excitation_through_the_lockstep_simulator(tmp_path, exe, ros_
     assert offset == pytest.approx(0.47, abs=0.05)
 
 
-def test_whatif_runs_the_controller_on_a_recorded_encoder_stream(tmp_path, exe, ros_env):
+def test_whatif_runs_the_controller_on_a_recorded_encoder_stream(tmp_path, exe, ros_env,
+                                                                 user_readers):
     _installed('wdm_controller', 'adaptive_controller')
     from wdm_bags.decode import typestore_for
     from wdm_bags.synthetic import SyntheticBag
@@ -149,6 +150,8 @@ def test_whatif_runs_the_controller_on_a_recorded_encoder_stream(tmp_path, exe, 
     assert reader.topics['/wdm/controller_state'].message_count == n   # one step per sample
     assert reader.custom_data['whatif.source_bag'] == str(src.resolve())
     assert ('gains.yaml', params.read_bytes()) in reader.attachments
+    counts = user_readers(out)                           # the whatif bag, in rosbags
+    assert counts['/wdm/encoder'] == counts['/wdm/controller_state'] == n
     store = typestore_for(reader.topics.values())
     stamps_enc, stamps_state, betas = [], [], []
     for item in reader.messages(['/wdm/encoder', '/wdm/controller_state', '/wdm/estimates']):

@@ -1,0 +1,40 @@
+"""A subscriber process for the player tests: `listen.py TOPIC pkg/msg/Type COUNT TIMEOUT_S`.
+
+Subscribes (reliable, volatile, depth 1000), prints 'ready' once its subscription exists,
+then one line per message: the message's serialized bytes in hex (raw subscription), and
+exits after COUNT messages or TIMEOUT_S seconds.
+"""
+
+import importlib
+import sys
+import time
+
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+
+def main() -> int:
+    topic, msgtype, count, timeout = sys.argv[1], sys.argv[2], int(sys.argv[3]), float(sys.argv[4])
+    pkg, ns, name = msgtype.split('/')
+    cls = getattr(importlib.import_module(f'{pkg}.{ns}'), name)
+    rclpy.init()
+    node = rclpy.create_node('bags_test_listen', enable_rosout=False)
+    got = []
+    node.create_subscription(cls, topic, lambda data: got.append(bytes(data)),
+                             QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+                             raw=True)
+    print('ready', flush=True)
+    end = time.monotonic() + timeout
+    shown = 0
+    while len(got) < count and time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        for data in got[shown:]:
+            print(data.hex(), flush=True)
+        shown = len(got)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
