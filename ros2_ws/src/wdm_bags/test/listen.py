@@ -26,11 +26,15 @@ def main() -> int:
     print('ready', flush=True)
     end = time.monotonic() + timeout
     shown = 0
-    while len(got) < count and time.monotonic() < end:
-        rclpy.spin_once(node, timeout_sec=0.05)
-        for data in got[shown:]:
-            print(data.hex(), flush=True)
-        shown = len(got)
+    from rclpy.executors import ExternalShutdownException
+    try:
+        while len(got) < count and time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+            for data in got[shown:]:
+                print(data.hex(), flush=True)
+            shown = len(got)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
     node.destroy_node()
     rclpy.try_shutdown()
     return 0

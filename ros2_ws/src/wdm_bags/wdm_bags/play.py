@@ -7,7 +7,8 @@ installed is reported by type name and skipped; the rest is played (exit code 1 
 nothing at all can be played).  Subscribers already running when play starts get the bag
 from its first message: before it, the player waits (at most ``--match-timeout`` s, 5 by
 default) until its publishers have matched every compatible subscription discovered in the
-graph, then ``--delay`` s for the subscribers' side of the match.  A damaged bag is refused
+graph, no new one has appeared for ``--discovery`` s (1.5) and the last match is ``--delay``
+s (0.5) old (for the subscriber's side of the match).  A damaged bag is refused
 (exit 2, naming file, offset and time range of the damage) unless ``--skip-damaged``.
 """
 
@@ -39,7 +40,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help='publish /clock (rosgraph_msgs/Clock) at HZ (default 100) with the '
                         'bag time; a recorded /clock is then not replayed')
     p.add_argument('-d', '--delay', type=float, default=0.5,
-                   help='seconds to wait after the matching, before the first message')
+                   help='seconds between the last match and the first message')
+    p.add_argument('--discovery', type=float, default=1.5,
+                   help='with --match-timeout: go once no new subscriber has shown up for '
+                        'this many seconds (the running ones are being discovered)')
     p.add_argument('--match-timeout', type=float, default=5.0,
                    help='wait at most this long for the subscribers already in the graph '
                         'to match (0 = do not wait)')
@@ -154,14 +158,18 @@ def main(argv: Optional[List[str]] = None) -> int:
         clock_pub = node.create_publisher(Clock, '/clock', QoSProfile(depth=10))
     if args.match_timeout > 0:
         print(f'play: waiting at most {args.match_timeout:.1f} s for the subscribers in the '
-              f'graph to match, then {max(0.0, args.delay):.1f} s', file=sys.stderr, flush=True)
+              f'graph to match (until no new one for {args.discovery:.1f} s, and '
+              f'{max(0.0, args.delay):.1f} s after the last match)', file=sys.stderr,
+              flush=True)
         t_wait = time.monotonic()
-        seen, pending = wait_for_discovered(node, pubs, args.match_timeout, stop)
-        print(f'play: {seen} subscriber(s) matched after {time.monotonic() - t_wait:.2f} s'
+        seen, pending = wait_for_discovered(node, pubs, args.match_timeout, stop,
+                                            args.discovery, max(0.0, args.delay))
+        print(f'play: {seen} subscriber(s) matched; waited {time.monotonic() - t_wait:.2f} s'
               + (f'; still unmatched on {", ".join(pending)}' if pending else ''),
               file=sys.stderr, flush=True)
+    else:
+        time.sleep(max(0.0, args.delay))
     wait_for_subscribers(pubs, args.wait_subscribers, stop, args.subscribers)
-    time.sleep(max(0.0, args.delay))
     print(f'play: {reader.path}: {len(pubs)} topics at rate {args.rate}', file=sys.stderr,
           flush=True)
     log: List[Tuple[str, int, int]] = []

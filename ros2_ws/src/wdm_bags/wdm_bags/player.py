@@ -25,32 +25,60 @@ def publisher_qos(offers: List[Dict]):
                       durability=durability)
 
 
-def wait_for_discovered(node, pubs, timeout: float, stop, min_s: float = 0.3):
-    """Wait until every publisher has matched each QoS-compatible subscription the graph
-    shows on its topic (subscribers already running when play starts), at least ``min_s``
-    s (discovery of the running participants) and at most ``timeout`` s.
+def _compatible(offered, requested) -> bool:
+    """Whether a subscription (``requested``, as the graph reports it) can match a publisher
+    offering ``offered``: reliability and durability only (the graph reports unset
+    deadlines and leases as infinite, which rclpy's full check takes for set ones)."""
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+    if requested.reliability == ReliabilityPolicy.RELIABLE and \
+            offered.reliability == ReliabilityPolicy.BEST_EFFORT:
+        return False
+    return not (requested.durability == DurabilityPolicy.TRANSIENT_LOCAL and
+                offered.durability == DurabilityPolicy.VOLATILE)
 
-    Returns (subscriptions seen, topics still unmatched at the timeout).
+
+def wait_for_discovered(node, pubs, timeout: float, stop, quiet_s: float = 1.5,
+                        settle_s: float = 0.5):
+    """Wait until every publisher has matched each QoS-compatible subscription the graph
+    shows on its topic (the subscribers already running when play starts).
+
+    Returns once another node has been discovered, all are matched, no new node or
+    subscription has appeared for ``quiet_s`` s (the running participants are still being
+    discovered) and the last match is ``settle_s`` s old (the subscriber's side of the
+    match, which the publisher cannot observe), or after ``timeout`` s (so an empty graph
+    costs the full timeout).  Returns (subscriptions seen, topics still unmatched).
     """
-    from rclpy.qos import QoSCompatibility, qos_check_compatible
     t0 = time.monotonic()
+    last_change = last_match = t0
+    previous = None
+    own = (node.get_name(), node.get_namespace())
+    nodes = set()
     while True:
-        total, pending = 0, []
+        now = time.monotonic()
+        seen_nodes = set(node.get_node_names_and_namespaces()) - {own}
+        if not seen_nodes <= nodes:
+            nodes |= seen_nodes
+            last_change = now
+        total, pending, state = 0, [], []
         for pub in pubs.values():
-            infos = node.get_subscriptions_info_by_topic(pub.topic_name)
             wanted = 0
-            for info in infos:
-                try:
-                    ok = qos_check_compatible(pub.qos_profile, info.qos_profile)[0] != \
-                        QoSCompatibility.ERROR
-                except Exception:  # noqa: BLE001 - an odd reported profile: count it
-                    ok = True
-                wanted += int(ok)
+            for info in node.get_subscriptions_info_by_topic(pub.topic_name):
+                wanted += int(_compatible(pub.qos_profile, info.qos_profile))
+            matched = pub.get_subscription_count()
             total += wanted
-            if pub.get_subscription_count() < wanted:
+            state.append((wanted, matched))
+            if matched < wanted:
                 pending.append(pub.topic_name)
-        elapsed = time.monotonic() - t0
-        if stop['flag'] or (not pending and elapsed >= min_s) or elapsed >= timeout:
+        if state != previous:
+            if previous is None or any(w > pw for (w, _), (pw, _) in zip(state, previous)):
+                last_change = now
+            if previous is None or any(m > pm for (_, m), (_, pm) in zip(state, previous)):
+                last_match = now
+            previous = state
+        if stop['flag'] or now - t0 >= timeout:
+            return total, pending
+        if nodes and not pending and now - last_change >= quiet_s and \
+                now - last_match >= settle_s:
             return total, pending
         time.sleep(0.02)
 
