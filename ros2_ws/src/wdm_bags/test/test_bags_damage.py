@@ -122,7 +122,7 @@ def test_skip_damaged_reads_every_other_chunk(flipped, tmp_path):
     assert 'damaged chunk' in res.stderr and 'nan' not in res.stdout
 
 
-def test_recover_keeps_chunks_before_and_after_the_damage(flipped, tmp_path):
+def test_recover_keeps_chunks_before_and_after_the_damage(flipped, tmp_path, user_readers):
     bag, counts, _chunk = flipped
     out = tmp_path / 'rescued'
     res = _tool('recover', bag, '--output', out)
@@ -136,6 +136,7 @@ def test_recover_keeps_chunks_before_and_after_the_damage(flipped, tmp_path):
     meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['message_count'] == 8 * PER_CHUNK + 8 * 4
     assert meta['custom_data']['wdm.experiment'] == 'damage'
+    assert user_readers(out) == {'/wdm/controller_state': 8 * PER_CHUNK, '/wdm/estimates': 8 * 4}
 
 
 def test_truncated_bag(tmp_path):
@@ -157,12 +158,13 @@ def test_truncated_bag(tmp_path):
         in res.stdout
 
 
-def test_recover_then_truncate_still_salvages(tmp_path):
+def test_recover_then_truncate_still_salvages(tmp_path, user_readers):
     bag, counts = _synthetic(tmp_path / 'killed', close=False)   # as after kill -9
     res = bf.recover_bag(bag)
     assert res.message_count == sum(counts.values())
     path = _mcap(bag)
     assert len(integrity.scan_mcap(path).chunks) == N_CHUNKS    # not one big chunk
+    assert user_readers(bag) == counts                           # synthetic + recovered
     with open(path, 'r+b') as handle:
         handle.truncate(path.stat().st_size // 2)
     res2 = bf.recover_bag(bag)
