@@ -77,8 +77,8 @@ def _tool(name, *args, env=None):
                           capture_output=True, text=True, timeout=120, env=env)
 
 
-def _assert_clean_refusal(res, *needles):
-    assert res.returncode != 0, res.stdout + res.stderr
+def _assert_clean_refusal(res, code, *needles):
+    assert res.returncode == code, res.stdout + res.stderr
     assert 'Traceback' not in res.stderr, res.stderr
     for needle in needles:
         assert needle in res.stderr, res.stderr
@@ -98,11 +98,13 @@ def test_flipped_chunk_is_refused_by_every_reader(flipped, tmp_path):
     text = str(err.value)
     assert f'at byte {chunk.offset}' in text and str(_mcap(bag)) in text
     assert 'damaged chunk' in text and 'messages logged' in text and '--skip-damaged' in text
-    _assert_clean_refusal(_tool('play', bag, '--info'), f'at byte {chunk.offset}',
+    _assert_clean_refusal(_tool('play', bag, '--info'), 2, f'at byte {chunk.offset}',
                           'damaged chunk')
-    _assert_clean_refusal(_tool('compare', bag, '--out', tmp_path / 'r', '--no-plots'),
+    _assert_clean_refusal(_tool('compare', bag, '--out', tmp_path / 'r', '--no-plots'), 1,
                           f'at byte {chunk.offset}')
-    _assert_clean_refusal(_tool('validate_model', bag), f'at byte {chunk.offset}')
+    _assert_clean_refusal(_tool('validate_model', bag), 2, f'at byte {chunk.offset}')
+    _assert_clean_refusal(_tool('whatif', bag, '--params-file', bag / 'metadata.yaml'), 2,
+                          f'at byte {chunk.offset}')
 
 
 def test_skip_damaged_reads_every_other_chunk(flipped, tmp_path):
@@ -146,10 +148,9 @@ def test_truncated_bag(tmp_path):
     with open(path, 'r+b') as handle:
         handle.truncate(path.stat().st_size // 2)
     whole = [c for c in chunks if c.offset + c.length <= path.stat().st_size]
-    _assert_clean_refusal(_tool('play', bag), 'file cut off' if not whole else 'damaged',
-                          str(path))
-    _assert_clean_refusal(_tool('compare', bag, '--out', tmp_path / 'r', '--no-plots'),
-                          str(path))
+    _assert_clean_refusal(_tool('play', bag), 2, str(path), 'the file ends inside')
+    _assert_clean_refusal(_tool('compare', bag, '--out', tmp_path / 'r', '--no-plots'), 1,
+                          str(path), 'the file ends inside')
     res = _tool('recover', bag)
     assert res.returncode == 0 and 'Traceback' not in res.stderr, res.stderr
     got = bf.BagReader(bag).topics['/wdm/controller_state'].message_count
@@ -160,6 +161,8 @@ def test_truncated_bag(tmp_path):
 
 def test_recover_then_truncate_still_salvages(tmp_path, user_readers):
     bag, counts = _synthetic(tmp_path / 'killed', close=False)   # as after kill -9
+    with pytest.raises(bf.BagError, match='recording not closed.*recover'):
+        bf.BagReader(bag)
     res = bf.recover_bag(bag)
     assert res.message_count == sum(counts.values())
     path = _mcap(bag)
@@ -177,19 +180,23 @@ def test_empty_file_and_bad_metadata(tmp_path):
     empty = tmp_path / 'empty'
     empty.mkdir()
     (empty / 'empty_0.mcap').write_bytes(b'')
-    _assert_clean_refusal(_tool('play', empty), 'empty file', 'empty_0.mcap')
-    _assert_clean_refusal(_tool('compare', empty, '--out', tmp_path / 'r', '--no-plots'),
+    _assert_clean_refusal(_tool('play', empty), 2, 'empty file', 'empty_0.mcap')
+    _assert_clean_refusal(_tool('compare', empty, '--out', tmp_path / 'r', '--no-plots'), 1,
                           'empty file')
     res = _tool('recover', empty)
     assert res.returncode == 0 and 'Traceback' not in res.stderr and 'kept 0' in res.stdout
 
     bad, _counts = _synthetic(tmp_path / 'badmeta')
     (bad / 'metadata.yaml').write_text('rosbag2_bagfile_information: [unclosed\n  : : x\n')
-    _assert_clean_refusal(_tool('play', bad), 'metadata.yaml is not valid YAML', 'recover')
-    _assert_clean_refusal(_tool('compare', bad, '--out', tmp_path / 'r', '--no-plots'),
+    _assert_clean_refusal(_tool('play', bad), 2, 'metadata.yaml is not valid YAML', 'recover')
+    _assert_clean_refusal(_tool('compare', bad, '--out', tmp_path / 'r', '--no-plots'), 1,
                           'not valid YAML')
     (bad / 'metadata.yaml').write_text('just a string\n')
-    _assert_clean_refusal(_tool('play', bad), 'no rosbag2_bagfile_information')
+    _assert_clean_refusal(_tool('play', bad), 2, 'no rosbag2_bagfile_information')
+    (bad / 'metadata.yaml').write_text(
+        'rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n'
+        '  relative_file_paths: [gone_0.mcap]\n  topics_with_message_count: []\n')
+    _assert_clean_refusal(_tool('play', bad), 2, 'gone_0.mcap, which does not exist')
     (bad / 'metadata.yaml').unlink()
     res = _tool('recover', bad)                       # rebuilds metadata.yaml from the .mcap
     assert res.returncode == 0, res.stderr

@@ -3,7 +3,8 @@
 Raw (serialized) subscriptions: the bytes are stored exactly as received.  Log time = the
 receive time the middleware reports (system clock, ns); header stamps are untouched.
 The subscription QoS adapts to the publishers like rosbag2's (reliable when every publisher
-is reliable, transient-local when every one is), depth 1000.  SIGINT/SIGTERM close the bag
+is reliable, transient-local when every one is), depth 10000.  Each topic's channel is
+created once its publishers are known, with their offered QoS (recorder.Recorder).  SIGINT/SIGTERM close the bag
 (summary + metadata.yaml).  A write error (unwritable path, full disk) stops the recording
 with a message; what was flushed stays in the file for `recover`.
 """
