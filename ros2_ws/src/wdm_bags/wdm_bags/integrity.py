@@ -168,6 +168,44 @@ def _parse_records(data: bytes, start_ns: int, end_ns: int,
     return out, None
 
 
+def _check_records(data: bytes, start_ns: int, end_ns: int,
+                   channels: Dict[int, Channel]) -> Tuple[List[Any], Optional[str]]:
+    """Like _parse_records, for a chunk whose CRC matched: walks the record headers and
+    checks each message's channel and time, but builds only the Schema/Channel records."""
+    out: List[Any] = []
+    known = set(channels)
+    pos, n = 0, len(data)
+    unpack = struct.unpack_from
+    while pos < n:
+        if n - pos < 9:
+            return out, f'{n - pos} bytes left, less than a record header'
+        op = data[pos]
+        (length,) = unpack('<Q', data, pos + 1)
+        nxt = pos + 9 + length
+        if nxt > n:
+            return out, f'a record at {pos} runs past the chunk end'
+        if op == OP_MESSAGE:
+            if length < 22:
+                return out, f'message record at {pos} too short'
+            cid, _seq, log_time = unpack('<HIQ', data, pos + 9)
+            if cid not in known:
+                return out, f'message on unknown channel {cid}'
+            if not start_ns <= log_time <= end_ns:
+                return out, 'message time outside the chunk time range'
+        elif op in (OP_SCHEMA, OP_CHANNEL):
+            try:
+                rec = _read_one(op, data[pos + 9:nxt])
+            except Exception as exc:  # noqa: BLE001
+                return out, f'record at {pos}: {exc.__class__.__name__}: {exc}'
+            if isinstance(rec, Channel):
+                known.add(rec.id)
+            out.append(rec)
+        else:
+            return out, f'unexpected record opcode 0x{op:02x} inside a chunk'
+        pos = nxt
+    return out, None
+
+
 def _chunk_header(buf, pos: int, end: int) -> Optional[Tuple[int, int, int, int, str, int, int]]:
     """(start, end, uncompressed size, crc, compression, data offset, data length) of the
     chunk record whose content starts at pos and ends at end; None if it does not fit."""
@@ -326,7 +364,8 @@ def _read_chunk(buf, pos: int, end: int, size: int, res: ScanResult,
     entry = ChunkEntry(offset=pos, length=end - pos, start_ns=start_ns, end_ns=end_ns,
                        ok=problem is None)
     if problem is None:
-        recs, perr = _parse_records(out, start_ns, end_ns, res.channels)
+        parse = _parse_records if keep_records else _check_records
+        recs, perr = parse(out, start_ns, end_ns, res.channels)
         if perr:
             problem = f'its records do not parse ({perr})'
             entry.ok = False
