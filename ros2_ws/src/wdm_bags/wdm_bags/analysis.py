@@ -105,7 +105,8 @@ def run_metrics(label: str, t: np.ndarray, e: np.ndarray, cycle: np.ndarray,
                 abs_tol_deg: float = 0.05) -> RunMetrics:
     """Metrics of one run.
 
-    t: step times (s); e: tracking error (rad, NaN = safe-hold step); cycle: maneuver cycle index per step;
+    t: step times (s); e: tracking error (rad, NaN = safe-hold step); cycle: maneuver cycle
+    index per step;
     est_t / estimates: times (s) and named estimate series for the per-cycle end values.
     """
     e_deg = np.degrees(np.asarray(e, dtype=float))

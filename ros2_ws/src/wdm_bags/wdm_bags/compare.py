@@ -212,7 +212,8 @@ def write_report(runs: List[RunData], metrics: List[RunMetrics], plots: Dict[str
              f'Generated {time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())} by '
              '`wdm_bags compare`.', '',
              '| run | bag | experiment | git revision | cycles | safe-hold steps | '
-             'RMS error (deg) | max error (deg) | steady state from cycle | time to steady state (s) | '
+             'RMS error (deg) | max error (deg) | steady state from cycle | '
+             'time to steady state (s) | '
              'steady-state RMS (deg) |',
              '|---|---|---|---|---|---|---|---|---|---|---|']
     for run, m in zip(runs, metrics):

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, Dict, Iterator, List, Optional, Tuple
 
 from mcap.data_stream import ReadDataStream
-from mcap.records import Attachment, Channel, Message, MessageIndex, Metadata, Schema
+from mcap.records import Attachment, Channel, Message, Metadata, Schema
 
 MAGIC = b'\x89MCAP0\r\n'
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
@@ -71,8 +71,10 @@ class ChunkEntry:
     start_ns: int
     end_ns: int
     ok: bool
-    records: List[Any] = field(default_factory=list)   # Schema/Channel/Message (salvaged ones if not ok)
-    index_counts: Dict[int, int] = field(default_factory=dict)   # channel id -> messages (MessageIndex)
+    # Schema/Channel/Message records (the salvaged ones if not ok)
+    records: List[Any] = field(default_factory=list)
+    # channel id -> messages, from the MessageIndex records after the chunk
+    index_counts: Dict[int, int] = field(default_factory=dict)
 
 
 @dataclass
@@ -84,7 +86,8 @@ class ScanResult:
     chunks: List[ChunkEntry] = field(default_factory=list)
     schemas: Dict[int, Schema] = field(default_factory=dict)
     channels: Dict[int, Channel] = field(default_factory=dict)
-    top_records: List[Any] = field(default_factory=list)   # Metadata / Attachment records (data section)
+    # Metadata / Attachment records of the data section
+    top_records: List[Any] = field(default_factory=list)
     damage: List[Damage] = field(default_factory=list)
     has_summary: bool = False
 
@@ -428,4 +431,4 @@ def summary_of(damage: List[Damage]) -> str:
 
 
 __all__ = ['Damage', 'ChunkEntry', 'ScanResult', 'scan_mcap', 'iter_chunk_records',
-           'message_counts', 'summary_of', 'MessageIndex']
+           'message_counts', 'summary_of', 'chunk_records']

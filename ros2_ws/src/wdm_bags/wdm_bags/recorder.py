@@ -65,7 +65,8 @@ class Recorder:
         self.select = select
         self.channels: Dict[str, int] = {}       # topic -> channel id (created channels)
         self.subscribed: Dict[str, Dict] = {}    # topic -> {'msgtype', 'type_hash', 'since'}
-        self.pending: Dict[str, List] = {}       # topic -> [(recv ns, data, sent ns)] before its channel
+        # topic -> [(recv ns, data, sent ns)] received before its channel exists
+        self.pending: Dict[str, List] = {}
         self.subs = []
         self.skipped: Dict[str, str] = {}
         self.error: Optional[str] = None

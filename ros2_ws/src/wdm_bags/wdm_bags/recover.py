@@ -39,8 +39,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f'recover: {args.bag}: no damage found')
     unknown = any(v is None for v in res.lost.values())
     total_lost = sum(v for v in res.lost.values() if v)
+    more = ' + an unknown number (a chunk cut off before its index)' if unknown else ''
     print(f'recover: kept {res.message_count} messages in {res.chunks_kept} chunks; lost '
-          f'{total_lost}{" + an unknown number (a chunk cut off before its index)" if unknown else ""}')
+          f'{total_lost}{more}')
     for topic, count in sorted(res.per_topic.items()):
         lost = res.lost.get(topic)
         print(f'  {topic}: kept {count}, lost {"unknown" if lost is None else lost}')

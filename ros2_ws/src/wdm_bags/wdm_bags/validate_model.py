@@ -30,7 +30,8 @@ _ANGLE_FIELDS = {'angle_offset', 'psi', 'gamma', 'stall_angle'}
 
 
 def read_open_loop(bag: Path, start_s: float = 0.0, duration_s: float = 0.0,
-                   skip_damaged: bool = False) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                   skip_damaged: bool = False
+                   ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(t_phi (s), phi (rad), t_theta (s), theta (rad)) from a bag; times from header stamps,
     relative to the first encoder sample; optionally cut to [start_s, start_s + duration_s]."""
     reader = BagReader(bag, skip_damaged=skip_damaged)
