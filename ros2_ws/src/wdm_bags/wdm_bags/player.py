@@ -25,6 +25,64 @@ def publisher_qos(offers: List[Dict]):
                       durability=durability)
 
 
+def _compatible(offered, requested) -> bool:
+    """Whether a subscription (``requested``, as the graph reports it) can match a publisher
+    offering ``offered``: reliability and durability only (the graph reports unset
+    deadlines and leases as infinite, which rclpy's full check takes for set ones)."""
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+    if requested.reliability == ReliabilityPolicy.RELIABLE and \
+            offered.reliability == ReliabilityPolicy.BEST_EFFORT:
+        return False
+    return not (requested.durability == DurabilityPolicy.TRANSIENT_LOCAL and
+                offered.durability == DurabilityPolicy.VOLATILE)
+
+
+def wait_for_discovered(node, pubs, timeout: float, stop, quiet_s: float = 1.5,
+                        settle_s: float = 0.5):
+    """Wait until every publisher has matched each QoS-compatible subscription the graph
+    shows on its topic (the subscribers already running when play starts).
+
+    Returns once another node has been discovered, all are matched, no new node or
+    subscription has appeared for ``quiet_s`` s (the running participants are still being
+    discovered) and the last match is ``settle_s`` s old (the subscriber's side of the
+    match, which the publisher cannot observe), or after ``timeout`` s (so an empty graph
+    costs the full timeout).  Returns (subscriptions seen, topics still unmatched).
+    """
+    t0 = time.monotonic()
+    last_change = last_match = t0
+    previous = None
+    own = (node.get_name(), node.get_namespace())
+    nodes = set()
+    while True:
+        now = time.monotonic()
+        seen_nodes = set(node.get_node_names_and_namespaces()) - {own}
+        if not seen_nodes <= nodes:
+            nodes |= seen_nodes
+            last_change = now
+        total, pending, state = 0, [], []
+        for pub in pubs.values():
+            wanted = 0
+            for info in node.get_subscriptions_info_by_topic(pub.topic_name):
+                wanted += int(_compatible(pub.qos_profile, info.qos_profile))
+            matched = pub.get_subscription_count()
+            total += wanted
+            state.append((wanted, matched))
+            if matched < wanted:
+                pending.append(pub.topic_name)
+        if state != previous:
+            if previous is None or any(w > pw for (w, _), (pw, _) in zip(state, previous)):
+                last_change = now
+            if previous is None or any(m > pm for (_, m), (_, pm) in zip(state, previous)):
+                last_match = now
+            previous = state
+        if stop['flag'] or now - t0 >= timeout:
+            return total, pending
+        if nodes and not pending and now - last_change >= quiet_s and \
+                now - last_match >= settle_s:
+            return total, pending
+        time.sleep(0.02)
+
+
 def wait_for_subscribers(pubs, timeout: float, stop, needed: int = 1) -> None:
     deadline = time.monotonic() + timeout
     while timeout > 0 and not stop['flag'] and time.monotonic() < deadline:
