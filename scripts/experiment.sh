@@ -47,7 +47,7 @@ done
 DURATION=$(python3 -c "print(round(float('$CYCLES') * 16.7, 6))")
 RUN="$OUTBASE/${NAME}_$(date -u +%Y%m%d-%H%M%S)"
 mkdir -p "$RUN/logs"
-PIDS=()
+PIDS=(); NODE_LOGS=()
 cleanup() {  # SIGTERM (background jobs of a script ignore SIGINT), SIGKILL after 10 s
     for pid in "${PIDS[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
     for pid in "${PIDS[@]}"; do
@@ -61,6 +61,7 @@ start() {  # start LOGNAME PKG EXE ARGS...: a node in the background, its pid re
     local log="$1"; shift
     "$ROOT/scripts/run_node.sh" "$@" >"$RUN/logs/$log.log" 2>&1 &
     PIDS+=($!)
+    NODE_LOGS+=("$log")
 }
 
 PLANT_ARGS=(--ros-args --params-file "$PCFG/plant_sim.yaml" --params-file "$CFG/$NAME.yaml"
@@ -75,11 +76,14 @@ fi
 [ -n "$WARM" ] && CTL_ARGS+=(-p "estimates_file:=$WARM")
 REC="$ROOT/ros2_ws/install/wdm_bags/lib/wdm_bags/record"
 if [ "$REALTIME" = 0 ]; then
-    # lockstep: no step before every recorder listens, so the recordings start at the first step
-    # (state_recorder listens to the controller; the bag recorder to the controller and the plant)
-    N_REC=$([ -x "$REC" ] && echo 2 || echo 1)
-    CTL_ARGS+=(-p "wait_for_subscribers:=$N_REC")
-    PLANT_ARGS+=(-p "wait_for_subscribers:=$N_REC")   # the controller or excitation node + the bag recorder
+    # lockstep: the start-up handshake of wdm_ros.readiness (README "Topics"): the plant publishes its
+    # first sample only once the controller (or excitation node) and the bag recorder have announced
+    # on /wdm/ready that they matched the plant's topics and the plant's publishers matched them; the
+    # controller's first step waits likewise for the plant and both recorders.  No sleeps, no log greps.
+    DRIVER=$([ "$NAME" = open_loop_excitation ] && echo excitation || echo adaptive_controller)
+    BAGREC=$([ -x "$REC" ] && echo ",wdm_bag_recorder" || echo "")
+    CTL_ARGS+=(-p "ready_wait_for:=plant_sim,state_recorder$BAGREC")
+    PLANT_ARGS+=(-p "ready_wait_for:=$DRIVER$BAGREC")
 fi
 echo "[experiment] $NAME: $CYCLES cycles ($DURATION s sim time), $([ $REALTIME = 1 ] && echo 'real time' || echo lockstep), ROS_DOMAIN_ID=$ROS_DOMAIN_ID -> $RUN"
 
@@ -135,28 +139,37 @@ elif [ "$NAME" = open_loop_excitation ]; then
     EXC="$ROOT/ros2_ws/install/wdm_bags/lib/wdm_bags/excitation"
     [ -x "$EXC" ] || { echo "experiment.sh: open_loop_excitation needs wdm_bags' excitation executable (not installed)" >&2; exit 1; }
     EXC_ARGS=(--ros-args --params-file "$CFG/$NAME.yaml" -p "duration_s:=$DURATION")
-    if [ "$REALTIME" = 1 ]; then EXC_ARGS+=(-p trigger:=timer); else EXC_ARGS+=(-p trigger:=sample -p use_sim_time:=true); fi
+    if [ "$REALTIME" = 1 ]; then EXC_ARGS+=(-p trigger:=timer); else
+        EXC_ARGS+=(-p trigger:=sample -p use_sim_time:=true -p "ready_wait_for:=plant_sim,state_recorder$BAGREC"); fi
     start excitation wdm_bags excitation "${EXC_ARGS[@]}"
 else
     start controller wdm_controller adaptive_controller "${CTL_ARGS[@]}"
 fi
-wait_log() {  # wait_log FILE PATTERN SECONDS: until the node's log says PATTERN (discovery done)
-    local end=$(( $(date +%s) + $3 ))
-    until grep -q "$2" "$1" 2>/dev/null; do
-        [ "$(date +%s)" -lt "$end" ] || { echo "[experiment] warning: no '$2' in $1 after $3 s" >&2; return 0; }
-        sleep 0.1
-    done
-}
 if [ -z "$HARDWARE" ]; then
-    # discovery before the plant's first sample, so no recorder misses the first steps
-    if [ "$NAME" != open_loop_excitation ]; then
-        wait_log "$RUN/logs/state_recorder.log" 'ready' 60
-        [ -x "$REC" ] && wait_log "$RUN/logs/record.log" 'subscribed to /wdm/controller_state' 60
-    fi
-    sleep 1
     T0=$(date +%s.%N)
+    "$ROOT/scripts/run_node.sh" wdm_plant_sim plant_sim "${PLANT_ARGS[@]}" >"$RUN/logs/plant_sim.log" 2>&1 &
+    PLANT_PID=$!
+    # the plant ends the run; a node that dies meanwhile (bad parameter, crash) would leave the
+    # handshake waiting for it forever: stop the run and say which one
+    DEAD=""
+    while kill -0 "$PLANT_PID" 2>/dev/null && [ -z "$DEAD" ]; do
+        for i in "${!PIDS[@]}"; do
+            kill -0 "${PIDS[$i]}" 2>/dev/null && continue
+            set +e; wait "${PIDS[$i]}" 2>/dev/null; NRC=$?; set -e
+            [ "$NRC" = 0 ] || [ "$NRC" = 127 ] || DEAD="${NODE_LOGS[$i]}"   # 0: done (excitation); 127: reaped
+        done
+        [ -n "$DEAD" ] || sleep 0.2
+    done
+    if [ -n "$DEAD" ] && kill -0 "$PLANT_PID" 2>/dev/null; then
+        kill -TERM "$PLANT_PID" 2>/dev/null || true
+        wait "$PLANT_PID" 2>/dev/null || true
+        echo "experiment.sh: node '$DEAD' exited before the run ended (see $RUN/logs/$DEAD.log):" >&2
+        tail -n 5 "$RUN/logs/$DEAD.log" >&2
+        [ "$DEAD" = controller ] && grep -q "refusing to start" "$RUN/logs/$DEAD.log" && exit 2
+        exit 1
+    fi
     set +e
-    "$ROOT/scripts/run_node.sh" wdm_plant_sim plant_sim "${PLANT_ARGS[@]}" >"$RUN/logs/plant_sim.log" 2>&1
+    wait "$PLANT_PID"
     RC=$?
     set -e
     WALL=$(python3 -c "import time; print(round(time.time() - $T0, 1))")

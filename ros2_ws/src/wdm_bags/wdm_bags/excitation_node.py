@@ -3,7 +3,8 @@
 trigger 'timer' (hardware, real time): publishes at rate_hz, stamped with the node clock.
 trigger 'sample' (the lockstep simulator): answers every /wdm/encoder sample with the command
 for that sample's stamp (header.stamp copied exactly), as the lockstep protocol requires.
-Ends by itself (exit 0) after duration_s.  Parameters: config/excitation.yaml.
+With ready_wait_for set, the first command waits for the start-up handshake of
+wdm_ros.readiness (lockstep: scripts/experiment.sh sets it).  Ends by itself (exit 0) after duration_s.  Parameters: config/excitation.yaml.
 """
 
 import math
@@ -15,6 +16,7 @@ from rclpy.task import Future
 from wdm_core.errors import ConfigError
 from wdm_msgs.msg import EncoderReading, WingCommand
 from wdm_ros.params import ParamSpec, declare_params
+from wdm_ros.readiness import Announcer, ReadyGate, parse_wait_for
 from wdm_ros.run import run_node
 from wdm_ros.time import from_stamp
 from wdm_ros.topics import ENCODER, WING_CMD, rig_qos
@@ -34,6 +36,9 @@ SPECS = [
     ParamSpec('min_subscribers', 1, 'start only once /wdm/wing_cmd has this many subscribers '
               '(plant or servo bridge, + 1 for a recorder), so no command goes unrecorded',
               0, 100),
+    ParamSpec('ready_wait_for', '', 'comma-separated node names (e.g. plant_sim,state_recorder,'
+              'wdm_bag_recorder) whose /wdm/ready announcement the first command waits for, /wdm/wing_cmd '
+              'matched in both directions (wdm_ros.readiness); empty = only min_subscribers'),
 ]
 
 
@@ -56,9 +61,16 @@ class ExcitationNode(Node):
         self.t_first = None
         self.min_subscribers = int(v['min_subscribers'])
         self.waiting_logged = False
+        try:
+            wait_for = parse_wait_for(v['ready_wait_for'])
+        except ValueError as exc:
+            raise ConfigError('ready_wait_for', str(exc)) from None
+        self.pending = None   # the newest sample's stamp while the handshake is not complete
         self.pub = self.create_publisher(WingCommand, WING_CMD, rig_qos())
+        self.gate = ReadyGate(self, (self.pub,), wait_for, on_open=self.on_gate_open)
         if v['trigger'] == 'sample':
-            self.create_subscription(EncoderReading, ENCODER, self.on_sample, rig_qos())
+            sub = self.create_subscription(EncoderReading, ENCODER, self.on_sample, rig_qos())
+            self.announcer = Announcer(self, lambda: (sub,))
         else:
             self.create_timer(1.0 / v['rate_hz'], self.on_timer)
 
@@ -66,7 +78,7 @@ class ExcitationNode(Node):
         """True once enough subscribers are matched (checked until the first command)."""
         if self.t_first is not None:
             return True
-        if self.pub.get_subscription_count() >= self.min_subscribers:
+        if self.gate.open and self.pub.get_subscription_count() >= self.min_subscribers:
             return True
         if not self.waiting_logged:
             self.waiting_logged = True
@@ -87,7 +99,14 @@ class ExcitationNode(Node):
             self.done_future.set_result(True)
 
     def on_sample(self, sample: EncoderReading) -> None:
+        if not self.gate.open:
+            self.pending = sample.header.stamp   # answered when the handshake completes
+            return
         self.command(sample.header.stamp, from_stamp(sample.header.stamp))
+
+    def on_gate_open(self) -> None:
+        if self.pending is not None:
+            self.command(self.pending, from_stamp(self.pending))
 
     def on_timer(self) -> None:
         now = self.get_clock().now()

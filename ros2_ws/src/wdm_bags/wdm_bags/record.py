@@ -115,6 +115,8 @@ def main(argv: Optional[List[str]] = None) -> int:
                              start_parameter_services=False)
     rec = Recorder(node, writer, make_selector(args))
     rec.presubscribe()
+    from wdm_ros.readiness import Announcer   # the lockstep start-up handshake (wdm_ros.readiness)
+    announcer = Announcer(node, lambda: rec.subs)  # noqa: F841 (its timer runs in spin_once)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     print(f'record: writing {bag_dir}', file=sys.stderr, flush=True)

@@ -7,7 +7,7 @@ adaptive_controller:
     trigger: timer              # timer: 61.03 Hz, newest sample | sample: one step per sample (lockstep)
     timing_mode: executor       # timer trigger: executor (rclpy timer) | thread (own thread, absolute deadlines)
     thread_priority: 0          # timing_mode thread: SCHED_FIFO priority 1..99 (0 = normal scheduling)
-    wait_for_subscribers: 0     # trigger sample (lockstep): first step only once /wdm/controller_state has this many subscribers
+    ready_wait_for: ''          # trigger sample (lockstep): nodes whose /wdm/ready handshake the first step waits for
     rate_hz: 61.03              # the paper's T = 0.0164 s
     known_terms: table2         # the controller's known terms (Table 2)
     trajectory: baseline        # baseline | high_rate | large_high_rate

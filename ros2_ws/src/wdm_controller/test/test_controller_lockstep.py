@@ -1,9 +1,14 @@
-"""Integration: plant_sim and adaptive_controller as processes in lockstep over DDS.
+"""Integration: plant_sim, adaptive_controller and both recorders as processes in lockstep over DDS.
 
-Runs the delta_adaptive experiment for 3 maneuver cycles (50 s sim time) and checks that
-  - the lockstep run is faster than real time,
-  - the tracking error falls from cycle to cycle,
-  - the headless batch runner (wdm_core.batch, same params files) agrees with it to 1e-6 rad.
+The start-up handshake (wdm_ros.readiness) is wired as scripts/experiment.sh wires it: the plant waits
+for the controller and the bag recorder, the controller for the plant and both recorders.
+
+1. delta_adaptive for 3 maneuver cycles (50 s sim time): faster than real time, every step recorded,
+   tracking error falls from cycle to cycle, the headless batch runner (wdm_core.batch, same params
+   files) agrees with it to 1e-6 rad.
+2. Under load (two CPU-bound processes started by the test): 10 short runs in a row, each started from
+   scratch; every run's CSV recorder and bag hold every step (counts exact), and the batch runner agrees
+   with every run to 1e-6 rad.
 """
 import csv
 import math
@@ -11,6 +16,7 @@ import os
 import random
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -23,10 +29,16 @@ INSTALL = ROOT / 'ros2_ws' / 'install'
 CTL_EXE = INSTALL / 'wdm_controller' / 'lib' / 'wdm_controller' / 'adaptive_controller'
 REC_EXE = INSTALL / 'wdm_controller' / 'lib' / 'wdm_controller' / 'state_recorder'
 PLANT_EXE = INSTALL / 'wdm_plant_sim' / 'lib' / 'wdm_plant_sim' / 'plant_sim'
+BAG_EXE = INSTALL / 'wdm_bags' / 'lib' / 'wdm_bags' / 'record'
 CFG = ROOT / 'ros2_ws' / 'src' / 'wdm_controller' / 'config'
 PLANT_CFG = ROOT / 'ros2_ws' / 'src' / 'wdm_plant_sim' / 'config' / 'plant_sim.yaml'
+EXP = CFG / 'delta_adaptive.yaml'
+FILES = [str(PLANT_CFG), str(CFG / 'adaptive_controller.yaml'), str(EXP)]
 CYCLES = 3
 DURATION = CYCLES * 16.7
+LOAD_RUNS = 10
+LOAD_DURATION = 4.0        # s of sim time per loaded run (245 steps): the start-up is what is tested
+RATE_HZ = 61.03
 
 pytestmark = pytest.mark.skipif(not (CTL_EXE.exists() and PLANT_EXE.exists()),
                                 reason='build wdm_controller and wdm_plant_sim first (scripts/setup.sh)')
@@ -43,10 +55,14 @@ def _stop(proc):
     if proc.poll() is None:
         proc.send_signal(signal.SIGTERM)
         try:
-            proc.wait(10)
+            proc.wait(15)
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+
+
+def _steps(duration):
+    return int(duration * RATE_HZ) + 1
 
 
 def _per_cycle_rms(rows):
@@ -58,64 +74,130 @@ def _per_cycle_rms(rows):
     return [math.degrees(math.sqrt(acc[c][1] / acc[c][0])) for c in sorted(acc)]
 
 
-@pytest.fixture(scope='module')
-def lockstep_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp('lockstep')
-    env = _env()
-    exp = str(CFG / 'delta_adaptive.yaml')
-    logs = {n: open(out / f'{n}.log', 'w', buffering=1) for n in ('ctl', 'rec', 'plant')}
-    ctl = subprocess.Popen([str(CTL_EXE), '--ros-args', '--params-file', str(CFG / 'adaptive_controller.yaml'),
-                            '--params-file', exp, '-p', 'wait_for_subscribers:=1'],
-                           env=env, stdout=logs['ctl'], stderr=subprocess.STDOUT)
-    rec = subprocess.Popen([str(REC_EXE), '--ros-args', '-p', f'out_dir:={out}/csv'], env=env,
-                           stdout=logs['rec'], stderr=subprocess.STDOUT)
+def _csv(path):
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+def _bag_counts(bag_dir):
+    """Messages per topic in the bag's MCAP file, read with the mcap library."""
+    from mcap.reader import make_reader
+    counts = {}
+    for path in sorted(Path(bag_dir).glob('*.mcap')):
+        with open(path, 'rb') as fh:
+            for _schema, channel, _message in make_reader(fh).iter_messages():
+                counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    return counts
+
+
+def lockstep_run(out: Path, duration: float, env) -> dict:
+    """One lockstep run from scratch: every node started together, no sleeps; the handshake orders it."""
+    bag = BAG_EXE.exists()
+    logs = {n: open(out / f'{n}.log', 'w', buffering=1) for n in ('ctl', 'rec', 'bag', 'plant')}
+    procs = {}
     try:
-        end = time.monotonic() + 60.0   # the recorder must see the controller before the plant's first sample
-        while 'ready' not in (out / 'rec.log').read_text() and time.monotonic() < end:
-            time.sleep(0.1)
-        assert 'ready' in (out / 'rec.log').read_text(), 'state_recorder never discovered the controller'
-        time.sleep(0.5)
+        if bag:
+            procs['bag'] = subprocess.Popen([str(BAG_EXE), '-o', str(out / 'bag'), '--all', '--compression', 'none'],
+                                            env=env, stdout=logs['bag'], stderr=subprocess.STDOUT)
+        procs['rec'] = subprocess.Popen([str(REC_EXE), '--ros-args', '-p', f'out_dir:={out}/csv'], env=env,
+                                        stdout=logs['rec'], stderr=subprocess.STDOUT)
+        wait_ctl = 'plant_sim,state_recorder' + (',wdm_bag_recorder' if bag else '')
+        procs['ctl'] = subprocess.Popen(
+            [str(CTL_EXE), '--ros-args', '--params-file', str(CFG / 'adaptive_controller.yaml'),
+             '--params-file', str(EXP), '-p', f'ready_wait_for:={wait_ctl}'],
+            env=env, stdout=logs['ctl'], stderr=subprocess.STDOUT)
         t0 = time.monotonic()
-        plant = subprocess.run([str(PLANT_EXE), '--ros-args', '--params-file', str(PLANT_CFG), '--params-file', exp,
-                                '-p', f'max_sim_time_s:={DURATION}', '-p', 'wait_for_subscribers:=1'],
-                               env=env, stdout=logs['plant'],
-                               stderr=subprocess.STDOUT, timeout=120)
+        plant = subprocess.run(
+            [str(PLANT_EXE), '--ros-args', '--params-file', str(PLANT_CFG), '--params-file', str(EXP),
+             '-p', f'max_sim_time_s:={duration}',
+             '-p', 'ready_wait_for:=adaptive_controller' + (',wdm_bag_recorder' if bag else '')],
+            env=env, stdout=logs['plant'], stderr=subprocess.STDOUT, timeout=180)
         wall = time.monotonic() - t0
-        time.sleep(1.0)
     finally:
-        _stop(ctl)
-        _stop(rec)
+        # the controller first: it waits until every reader acknowledged its messages; then the recorders
+        for name in ('ctl', 'rec', 'bag'):
+            if name in procs:
+                _stop(procs[name])
         for fh in logs.values():
             fh.close()
     assert plant.returncode == 0, (out / 'plant.log').read_text()
-    with open(out / 'csv' / 'controller_state.csv') as fh:
-        rows = list(csv.DictReader(fh))
-    return {'rows': rows, 'wall': wall, 'out': out}
+    return {'rows': _csv(out / 'csv' / 'controller_state.csv'), 'cmds': _csv(out / 'csv' / 'wing_cmd.csv'),
+            'ests': _csv(out / 'csv' / 'estimates.csv'), 'wall': wall, 'out': out,
+            'bag': _bag_counts(out / 'bag') if bag else None}
 
 
-def test_lockstep_faster_than_real_time(lockstep_run):
-    assert lockstep_run['wall'] < DURATION, f"{lockstep_run['wall']:.1f} s wall for {DURATION} s sim"
-
-
-def test_every_step_recorded_and_tracking_error_falls(lockstep_run):
-    rows = lockstep_run['rows']
-    expected = int(DURATION * 61.03) + 1
-    assert len(rows) == expected
-    rms = _per_cycle_rms(rows)
-    assert len(rms) >= CYCLES
-    assert rms[CYCLES - 1] < 0.85 * rms[0], rms
-    assert rms[1] < rms[0], rms
-
-
-def test_batch_runner_agrees_with_lockstep_ros_run(lockstep_run):
-    files = [str(PLANT_CFG), str(CFG / 'adaptive_controller.yaml'), str(CFG / 'delta_adaptive.yaml')]
-    res = batch.run(batch.merged_params(files, 'plant_sim'), batch.merged_params(files, 'adaptive_controller'),
-                    duration=DURATION)
-    ros = {int(r['stamp_ns']): r for r in lockstep_run['rows']}
+def _worst_vs_batch(rows, res) -> float:
+    ros = {int(r['stamp_ns']): r for r in rows}
     assert len(res.rows) == len(ros)
     worst = 0.0
     for row in res.rows:
         r = ros[row['stamp_ns']]
         for key in ('theta', 'e', 'theta_dot', 'phi_cmd', 'theta_d'):
             worst = max(worst, abs(float(r[key]) - row[key]))
+    return worst
+
+
+def _batch(duration):
+    return batch.run(batch.merged_params(FILES, 'plant_sim'), batch.merged_params(FILES, 'adaptive_controller'),
+                     duration=duration)
+
+
+def _assert_complete(run, steps):
+    for key in ('rows', 'cmds', 'ests'):
+        assert len(run[key]) == steps, (key, len(run[key]), steps, run['out'])
+    if run['bag'] is not None:
+        for topic in ('/wdm/encoder', '/wdm/wing_angle', '/clock', '/wdm/wing_cmd', '/wdm/controller_state',
+                      '/wdm/estimates'):
+            assert run['bag'].get(topic) == steps, (topic, run['bag'], steps, run['out'])
+
+
+@pytest.fixture(scope='module')
+def long_run(tmp_path_factory):
+    return lockstep_run(tmp_path_factory.mktemp('lockstep'), DURATION, _env())
+
+
+def test_lockstep_faster_than_real_time(long_run):
+    assert long_run['wall'] < DURATION, f"{long_run['wall']:.1f} s wall for {DURATION} s sim"
+
+
+def test_every_step_recorded_and_tracking_error_falls(long_run):
+    _assert_complete(long_run, _steps(DURATION))
+    rms = _per_cycle_rms(long_run['rows'])
+    assert len(rms) >= CYCLES
+    assert rms[CYCLES - 1] < 0.85 * rms[0], rms
+    assert rms[1] < rms[0], rms
+
+
+def test_batch_runner_agrees_with_lockstep_ros_run(long_run):
+    worst = _worst_vs_batch(long_run['rows'], _batch(DURATION))
     assert worst <= 1e-6, worst
+
+
+@pytest.fixture
+def cpu_load():
+    """Two CPU-bound processes beside the test (the team's load standard), ended afterwards."""
+    procs = [subprocess.Popen(['sh', '-c', 'while :; do :; done']) for _ in range(2)]
+    yield procs
+    for p in procs:
+        p.kill()
+        p.wait()
+
+
+def test_ten_lockstep_runs_under_load_record_every_step(tmp_path, cpu_load):
+    env = _env()
+    res = _batch(LOAD_DURATION)
+    steps = _steps(LOAD_DURATION)
+    report = []
+    t_all = time.monotonic()
+    for i in range(LOAD_RUNS):
+        assert all(p.poll() is None for p in cpu_load), 'a load process ended early'
+        out = tmp_path / f'run{i}'
+        out.mkdir()
+        run = lockstep_run(out, LOAD_DURATION, env)
+        _assert_complete(run, steps)
+        worst = _worst_vs_batch(run['rows'], res)
+        assert worst <= 1e-6, (i, worst)
+        report.append(f'run {i}: {len(run["rows"])}/{steps} steps, bag {run["bag"]}, '
+                      f'worst |ros - batch| {worst:.2e} rad, {run["wall"]:.1f} s wall')
+    report.append(f'{LOAD_RUNS} runs in {time.monotonic() - t_all:.1f} s, load average {os.getloadavg()}')
+    print('\n'.join(report), file=sys.stderr)

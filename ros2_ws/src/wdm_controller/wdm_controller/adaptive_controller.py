@@ -3,12 +3,12 @@
 trigger 'timer': a rate_hz timer steps with the newest /wdm/encoder sample; a sample older than
 stale_periods periods (or none) -> holds safe_phi_deg, says so (throttled log, holding_safe=1 on
 /wdm/estimates_array, sample_age on /wdm/controller_state).  trigger 'sample' (lockstep, use_sim_time):
-one step per new encoder sample, at its stamp; a repeated stamp re-sends that step's command.
+one step per new encoder sample, at its stamp; a repeated stamp re-sends that step's command.  With
+ready_wait_for set, the first step waits for the start-up handshake (wdm_ros.readiness).
 """
 import contextlib
 import math
 import sys
-import time
 
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool, Trigger
@@ -20,13 +20,16 @@ from wdm_core.control import save_estimates_yaml, settings_from_params, spr_repo
 from wdm_controller.deadline_loop import DeadlineLoop, check_timing_mode
 from wdm_controller.params import SPECS
 from wdm_ros import topics
+from wdm_core.errors import ConfigError
 from wdm_ros.params import declare_params
+from wdm_ros.readiness import Announcer, ReadyGate, parse_wait_for, wait_all_acked
 from wdm_ros.run import run_node
 from wdm_ros.time import ns_to_stamp, stamp_to_ns
 
 #: Labels of /wdm/estimates_array (std_msgs/Float64MultiArray), in order; also in layout.dim[0].label.
 ARRAY_LABELS = ('beta0', 'beta1', 'beta2', 'beta3', 'inertia_ratio', 'inertia', 'adapting', 'in_deadband',
-                'holding_safe', 'sample_age', 't')
+                'holding_safe', 'sample_age', 't', 'stamp')
+#: (t: s since the controller's first step; stamp: header stamp of the step, s, the sort key for tools)
 
 
 class AdaptiveControllerNode(Node):
@@ -35,7 +38,10 @@ class AdaptiveControllerNode(Node):
         values = declare_params(self, SPECS)
         self.timing_mode = check_timing_mode(values.pop('timing_mode'))
         thread_priority = values.pop('thread_priority')
-        self.wait_for_subscribers = values.pop('wait_for_subscribers')
+        try:
+            wait_for = parse_wait_for(values.pop('ready_wait_for'))
+        except ValueError as exc:
+            raise ConfigError('ready_wait_for', str(exc)) from None
         self.settings = settings_from_params(values)
         self.controller = self.settings.make_controller()
         cfg = self.settings.config
@@ -47,9 +53,11 @@ class AdaptiveControllerNode(Node):
         self.cmd_pub = self.create_publisher(WingCommand, topics.WING_CMD, topics.rig_qos())
         self.state_pub = self.create_publisher(ControllerState, topics.CONTROLLER_STATE, topics.rig_qos())
         self.est_pub = self.create_publisher(ParameterEstimates, topics.ESTIMATES, topics.estimates_qos())
-        self.array_pub = self.create_publisher(Float64MultiArray, topics.ESTIMATES_ARRAY, topics.estimates_qos())
-        self.create_subscription(EncoderReading, topics.ENCODER, self._on_encoder, topics.rig_qos())
-        self.gate = topics.SubscriberGate((self.state_pub, self.cmd_pub), self.wait_for_subscribers)
+        self.array_pub = self.create_publisher(Float64MultiArray, topics.ESTIMATES_ARRAY, topics.latched_qos())
+        enc_sub = self.create_subscription(EncoderReading, topics.ENCODER, self._on_encoder, topics.rig_qos())
+        self.announcer = Announcer(self, lambda: (enc_sub,))
+        self.gate = ReadyGate(self, (self.cmd_pub, self.state_pub, self.est_pub, self.array_pub), wait_for,
+                              on_open=self._on_gate_open)
         self.create_service(SetBool, '~/set_adaptation', self._locked(self._set_adaptation))
         self.create_service(Trigger, '~/reset_estimates', self._locked(self._reset))
         self.create_service(SaveEstimates, '~/save_estimates', self._locked(self._save))
@@ -83,15 +91,17 @@ class AdaptiveControllerNode(Node):
         self.sample = (ns, float(msg.angle))
         if self.settings.trigger != 'sample':
             return
-        if self.used_ns is None and not self.gate.ready(time.monotonic()):
-            self.get_logger().info(f'waiting for {self.wait_for_subscribers} subscriber(s) of '
-                                   f'{topics.CONTROLLER_STATE} and {topics.WING_CMD} before the first step', throttle_duration_sec=2.0)
-            return
+        if self.used_ns is None and not self.gate.open:
+            return   # the first step waits for the handshake (_on_gate_open takes this sample)
         if self.used_ns is not None and ns <= self.used_ns:
             if ns == self.used_ns and self.last_cmd is not None:
                 self.cmd_pub.publish(self.last_cmd)   # the plant may have missed it (start-up)
             return
         self._step(ns, float(msg.angle), age=0.0, new_sample=True)
+
+    def _on_gate_open(self) -> None:
+        if self.settings.trigger == 'sample' and self.sample is not None and self.used_ns is None:
+            self._step(self.sample[0], self.sample[1], age=0.0, new_sample=True)
 
     def _on_timer(self) -> None:
         now_ns = self.get_clock().now().nanoseconds
@@ -152,12 +162,17 @@ class AdaptiveControllerNode(Node):
         arr.layout.dim = [MultiArrayDimension(label=','.join(ARRAY_LABELS), size=len(ARRAY_LABELS),
                                               stride=len(ARRAY_LABELS))]
         arr.data = [*est['beta'], est['inertia_ratio'], est['inertia'], float(adapting), float(in_deadband),
-                    float(self.holding), age, t]
+                    float(self.holding), age, t, stamp.sec + stamp.nanosec * 1e-9]
         self.array_pub.publish(arr)
 
     def on_shutdown(self) -> None:
         if self.loop is not None:
             self.loop.stop()
+        # the recorders have every message in their queues before this node's publishers go away
+        late = wait_all_acked((self.cmd_pub, self.state_pub, self.est_pub, self.array_pub), 5.0)
+        if late:
+            print(f'[adaptive_controller] not acknowledged by every subscriber within 5 s: {", ".join(late)}',
+                  file=sys.stderr, flush=True)
 
     # -- services (timing_mode thread: they take the loop's lock, so no step sees a half-changed state)
     def _locked(self, handler):

@@ -47,7 +47,7 @@ SPECS = [
               -90.0, 90.0),
     ParamSpec('stale_periods', D['stale_periods'], 'A sample older than this many periods is stale '
               '(timer trigger): hold safe_phi_deg', 0.5, 1000.0),
-    ParamSpec('wait_for_subscribers', D['wait_for_subscribers'], "trigger 'sample' (lockstep): answer no "
-              'encoder sample until /wdm/controller_state has this many matched subscribers (the recorders), '
-              'so that a recording misses no step; the plant re-sends its first sample meanwhile', 0, 100),
+    ParamSpec('ready_wait_for', D['ready_wait_for'], "trigger 'sample' (lockstep): comma-separated node names "
+              '(e.g. plant_sim,state_recorder,wdm_bag_recorder) whose /wdm/ready announcement the first step '
+              'waits for, every output topic matched in both directions (wdm_ros.readiness); empty = at once'),
 ]

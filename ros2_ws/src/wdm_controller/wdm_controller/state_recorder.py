@@ -1,8 +1,8 @@
 """state_recorder: writes /wdm/controller_state, /wdm/estimates and /wdm/wing_cmd to CSV files (SI units).
 
 Parameter ``out_dir`` (required): writes controller_state.csv, estimates.csv, wing_cmd.csv there, one row
-per message, stamps in ns.  Logs 'ready: ...' once the three publishers are discovered, so that a script can
-start the lockstep plant only then (no message lost).  Used by scripts/experiment.sh for the per-cycle summary (the bag from
+per message, stamps in ns.  Announces its subscriptions' match state on /wdm/ready (wdm_ros.readiness), so
+that a lockstep controller listing it in ready_wait_for publishes no step before it listens.  Used by scripts/experiment.sh for the per-cycle summary (the bag from
 wdm_bags' record holds everything; these CSVs are a plain-text companion).
 """
 import csv
@@ -16,6 +16,7 @@ from wdm_msgs.msg import ControllerState, ParameterEstimates, WingCommand
 from wdm_core.errors import ConfigError
 from wdm_ros import topics
 from wdm_ros.params import ParamSpec, declare_params
+from wdm_ros.readiness import Announcer
 from wdm_ros.run import run_node
 from wdm_ros.time import stamp_to_ns
 
@@ -39,16 +40,13 @@ class StateRecorder(Node):
         self.cmd_w = self._open(os.path.join(out, 'wing_cmd.csv'), ('stamp_ns', 'phi', 'xi', 'saturated'))
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
-        self.create_subscription(ControllerState, topics.CONTROLLER_STATE, self._on_state, qos)
-        self.create_subscription(ParameterEstimates, topics.ESTIMATES, self._on_est, qos)
-        self.create_subscription(WingCommand, topics.WING_CMD, self._on_cmd, qos)
-        self.ready_timer = self.create_timer(0.1, self._check_ready)
-
-    def _check_ready(self) -> None:
-        """Log 'ready' once the controller's publishers are discovered (scripts wait for it)."""
-        if all(self.count_publishers(t) > 0 for t in (topics.CONTROLLER_STATE, topics.ESTIMATES, topics.WING_CMD)):
-            self.get_logger().info('ready: controller topics discovered')
-            self.ready_timer.cancel()
+        self.wired = ((self.create_subscription(ControllerState, topics.CONTROLLER_STATE, self._on_state, qos),
+                       ControllerState, self._on_state),
+                      (self.create_subscription(ParameterEstimates, topics.ESTIMATES, self._on_est, qos),
+                       ParameterEstimates, self._on_est),
+                      (self.create_subscription(WingCommand, topics.WING_CMD, self._on_cmd, qos),
+                       WingCommand, self._on_cmd))
+        self.announcer = Announcer(self, lambda: [w[0] for w in self.wired])
 
     def _open(self, path, header):
         fh = open(path, 'w', newline='', encoding='utf-8')
@@ -68,6 +66,18 @@ class StateRecorder(Node):
         self.cmd_w.writerow([stamp_to_ns(m.header.stamp), m.phi, m.xi, int(m.saturated)])
 
     def on_shutdown(self) -> None:
+        """Write what is still queued (received, not yet taken: the publishers wait for acknowledgement
+        at their end), then close the files."""
+        for sub, cls, callback in self.wired:
+            try:
+                while True:
+                    with sub.handle:
+                        taken = sub.handle.take_message(cls, False)
+                    if taken is None:
+                        break
+                    callback(taken[0])
+            except Exception as exc:  # noqa: BLE001 (a shut-down context: keep what was written)
+                print(f'[state_recorder] could not drain {sub.topic_name}: {exc}', file=sys.stderr, flush=True)
         for fh in self.files:
             fh.close()
 

@@ -328,7 +328,7 @@ PARAM_DEFAULTS: dict[str, Any] = {
     'trigger': 'timer',
     'timing_mode': 'executor',   # node only (wdm_controller.deadline_loop); the batch runner ignores it
     'thread_priority': 0,        # node only: SCHED_FIFO priority of the timing_mode 'thread' loop (0 = off)
-    'wait_for_subscribers': 0,   # node only: lockstep, hold the first step until a recorder listens
+    'ready_wait_for': '',        # node only: lockstep, the first step waits for these nodes' handshake
     'rate_hz': 61.03,
     'known_terms': 'table2',
     'trajectory': 'baseline',

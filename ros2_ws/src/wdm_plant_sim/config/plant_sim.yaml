@@ -22,4 +22,4 @@ plant_sim:
     lockstep: false               # true: publish /clock, wait for each command (TEAM_NOTES protocol)
     step_period_s: 0.016385384237260364   # lockstep period, 1/61.03 s
     max_sim_time_s: 0.0           # 0 = unlimited; else exit 0 when reached
-    wait_for_subscribers: 0       # lockstep: first step only once /wdm/encoder has this many subscribers
+    ready_wait_for: ''            # lockstep: nodes whose /wdm/ready announcement the first sample waits for

@@ -5,12 +5,14 @@ newest valid wing command held; /wdm/encoder and /wdm/wing_angle are published
 at publish_rate_hz, stamped with the sample time.  Lockstep (lockstep: true,
 the TEAM_NOTES protocol): at t_k = k * step_period it publishes /clock = t_k,
 then the samples stamped t_k, waits for the /wdm/wing_cmd stamped t_k, holds
-that phi to t_(k+1), and repeats; it exits 0 at max_sim_time_s.
+that phi to t_(k+1), and repeats; it exits 0 at max_sim_time_s.  With ready_wait_for set
+(scripts/experiment.sh sets it) the first sample waits for the start-up handshake of
+wdm_ros.readiness (every named consumer matched in both directions), so no consumer misses a
+step; without it the first sample is re-sent every 0.5 s until a command answers it.
 """
 
 import math
 import sys
-import time
 
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -23,7 +25,9 @@ from wdm_core.sim_config import (DEFAULT_STEP_PERIOD, build_plant, plant_sim_con
 from wdm_ros.params import ParamSpec, declare_params
 from wdm_ros.run import run_node
 from wdm_ros.time import ns_to_stamp, stamp_to_ns, to_stamp
-from wdm_ros.topics import CLOCK, ENCODER, WING_ANGLE, WING_CMD, SubscriberGate, rig_qos
+from wdm_ros.readiness import Announcer, ReadyGate, parse_wait_for, wait_all_acked
+from wdm_ros.topics import CLOCK, ENCODER, WING_ANGLE, WING_CMD, rig_qos
+from wdm_core.errors import ConfigError
 
 SPECS = [
     ParamSpec('plant_params', 'table1', 'plant parameter set: wdm_core data name '
@@ -50,9 +54,9 @@ SPECS = [
     ParamSpec('step_period_s', DEFAULT_STEP_PERIOD, 'lockstep step period, s', 1e-4, 1.0),
     ParamSpec('max_sim_time_s', 0.0, 'end the run (exit 0) at this sim time, s (0 = unlimited)',
               0.0, 1e7),
-    ParamSpec('wait_for_subscribers', 0, 'lockstep: do not step past the first sample until /wdm/encoder '
-              'has this many matched subscribers (controller + recorders), so no recording misses a step',
-              0, 100),
+    ParamSpec('ready_wait_for', '', 'lockstep: comma-separated node names (e.g. adaptive_controller,'
+              'wdm_bag_recorder) whose start-up announcement on /wdm/ready the first sample waits for, '
+              'matched in both directions (wdm_ros.readiness); empty = start at once'),
 ]
 
 
@@ -62,7 +66,10 @@ class PlantSimNode(Node):
     def __init__(self):
         super().__init__('plant_sim')
         values = declare_params(self, SPECS)
-        self.wait_for_subscribers = values.pop('wait_for_subscribers')
+        try:
+            wait_for = parse_wait_for(values.pop('ready_wait_for'))
+        except ValueError as exc:
+            raise ConfigError('ready_wait_for', str(exc)) from None
         self.cfg = plant_sim_config(values)
         self.plant = build_plant(self.cfg)
         self.phi_cmd = self.plant.last_command  # trim incidence until a command arrives
@@ -71,8 +78,9 @@ class PlantSimNode(Node):
         qos = rig_qos()
         self.encoder_pub = self.create_publisher(EncoderReading, ENCODER, qos)
         self.wing_pub = self.create_publisher(WingAngle, WING_ANGLE, qos)
-        self.create_subscription(WingCommand, WING_CMD, self.on_command, qos)
-        self.gate = SubscriberGate((self.encoder_pub,), self.wait_for_subscribers)
+        self.gate = None
+        self.cmd_sub = self.create_subscription(WingCommand, WING_CMD, self.on_command, qos)
+        self.announcer = Announcer(self, lambda: (self.cmd_sub,))
         self.get_logger().info(('lockstep' if self.cfg.lockstep else 'real time') + ': '
                                + trim_summary(self.cfg))
         if self.cfg.lockstep:
@@ -81,8 +89,12 @@ class PlantSimNode(Node):
             self.first_timer = None
             self.clock_pub = self.create_publisher(
                 Clock, CLOCK, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-            self.publish_step()
-            self.first_timer = self.create_timer(0.5, self.publish_step)
+            if wait_for:   # the handshake guarantees delivery: the first sample is sent once
+                self.gate = ReadyGate(self, (self.clock_pub, self.encoder_pub, self.wing_pub), wait_for,
+                                      on_open=self.publish_step)
+            else:
+                self.publish_step()
+                self.first_timer = self.create_timer(0.5, self.publish_step)
         else:
             self.start_ns = self.get_clock().now().nanoseconds
             self.create_timer(1.0 / self.cfg.publish_rate_hz, self.on_tick)
@@ -107,6 +119,10 @@ class PlantSimNode(Node):
 
     def finish(self) -> None:
         self.get_logger().info(f'max_sim_time_s reached at t = {self.plant.t:.6f} s; exiting')
+        pubs = [self.encoder_pub, self.wing_pub] + ([self.clock_pub] if self.cfg.lockstep else [])
+        late = wait_all_acked(pubs, 5.0)   # every reliable reader has every sample before we go
+        if late:
+            self.get_logger().warning(f'not acknowledged by every subscriber within 5 s: {", ".join(late)}')
         if not self.done_future.done():
             self.done_future.set_result(True)
 
@@ -136,14 +152,12 @@ class PlantSimNode(Node):
             if self.valid_phi(msg):
                 self.phi_cmd = msg.phi
             return
+        if self.gate is not None and not self.gate.open:
+            return   # no sample published yet: nothing to answer
         if stamp_to_ns(msg.header.stamp) != self.stamp_ns:
             self.get_logger().debug(f'ignoring wing command stamped {stamp_to_ns(msg.header.stamp)} ns '
                                     f'(waiting for {self.stamp_ns} ns)')
             return
-        if self.k == 0 and not self.gate.ready(time.monotonic()):
-            self.get_logger().info(f'waiting for {self.wait_for_subscribers} subscriber(s) of {ENCODER}',
-                                   throttle_duration_sec=2.0)
-            return  # the first sample is re-sent every 0.5 s; the controller answers it again
         if self.first_timer is not None:
             self.first_timer.cancel()
             self.destroy_timer(self.first_timer)

@@ -6,6 +6,7 @@ prints the message naming the parameter and returns exit code 2, so the rig
 never runs with a bad configuration.
 """
 
+import signal
 import sys
 from typing import Callable, List, Optional
 
@@ -16,10 +17,12 @@ from rclpy.exceptions import (InvalidParameterTypeException,
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from wdm_core.errors import ConfigError
 
 EXIT_CONFIG_ERROR = 2
+STOP_POLL_S = 0.1   # s: the longest a SIGINT/SIGTERM waits for the executor to notice it
 
 _PARAM_ERRORS = (ConfigError, InvalidParameterValueException,
                  InvalidParameterTypeException, ParameterException)
@@ -29,15 +32,20 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
              name: str = 'wdm') -> int:
     """Initialise rclpy, build the node, spin it, shut down; return the process exit code.
 
-    rclpy's own signal handlers turn SIGINT and SIGTERM into a context shutdown,
-    which ends the spin; the node is then destroyed and rclpy shut down.
+    SIGINT and SIGTERM end the spin (checked every ``STOP_POLL_S``) while the context
+    is still valid, so ``on_shutdown()`` can still talk to the middleware (e.g. wait
+    until every subscriber acknowledged the last messages); the node is then
+    destroyed and rclpy shut down.
     A node that ends its run by itself (e.g. a lockstep simulation reaching its
     end time) gives itself an attribute ``done_future`` (an ``rclpy.task.Future``)
     and completes it; the exit code is then ``node.exit_code`` (default 0).
     Call ``on_shutdown()`` of the node, if it has one, before destroying it
     (e.g. to drive a servo to its safe position or close a file).
     """
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = []
+    previous = {sig: signal.signal(sig, lambda signum, _frame: stop.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
         try:
@@ -49,13 +57,11 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
         executor.add_node(node)
         done_future = getattr(node, 'done_future', None)
         try:
-            if done_future is not None:
-                executor.spin_until_future_complete(done_future)
-            else:
-                executor.spin()
+            while not stop and rclpy.ok() and not (done_future is not None and done_future.done()):
+                executor.spin_once(timeout_sec=STOP_POLL_S)
         except RCLError:
-            # A signal can shut the context down while the executor builds its wait set
-            # ('context is not valid'): that is the requested shutdown, not a failure.
+            # The context shut down while the executor built its wait set ('context is not valid'):
+            # that is a requested shutdown, not a failure.
             if rclpy.ok():
                 raise
         return int(getattr(node, 'exit_code', 0) or 0)
@@ -69,3 +75,5 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
