@@ -129,6 +129,7 @@ def cpu_load():
 
 def test_late_joiner_of_a_live_controller_gets_the_newest_and_live_subscribers_every_update(tmp_path, cpu_load):
     import rclpy
+    import rclpy.executors
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
     from wdm_msgs.msg import ParameterEstimates
@@ -138,6 +139,8 @@ def test_late_joiner_of_a_live_controller_gets_the_newest_and_live_subscribers_e
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, domain_id=int(env['ROS_DOMAIN_ID']))
     node = rclpy.create_node('estimates_monitor', context=ctx)
+    executor = rclpy.executors.SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
     arrays, ests = [], []
     live = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
@@ -153,22 +156,22 @@ def test_late_joiner_of_a_live_controller_gets_the_newest_and_live_subscribers_e
     try:
         end = time.monotonic() + 60.0
         while not (arrays and ests) and time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
         assert arrays and ests, 'no estimates from the controller'
         assert arr_sub.get_publisher_count() == 1 and est_sub.get_publisher_count() == 1
         t_spin = time.monotonic() + 1.0
         while time.monotonic() < t_spin:
-            rclpy.spin_once(node, timeout_sec=0.02)
+            executor.spin_once(timeout_sec=0.02)
         snip = Snippet(env)
         ok = False
         end = time.monotonic() + 60.0
         while time.monotonic() < end and not ok:
-            rclpy.spin_once(node, timeout_sec=0.02)
+            executor.spin_once(timeout_sec=0.02)
             ok = len(snip.values) >= 60
         assert ok, f'the README snippet printed {len(snip.values)} values: {snip.other}'
         t_more = time.monotonic() + 0.5
         while time.monotonic() < t_more:
-            rclpy.spin_once(node, timeout_sec=0.02)
+            executor.spin_once(timeout_sec=0.02)
         first_wall, first = snip.values[0]
         age = first_wall - first['stamp']
         stamps = [v['stamp'] for _, v in snip.values]
@@ -189,5 +192,6 @@ def test_late_joiner_of_a_live_controller_gets_the_newest_and_live_subscribers_e
             _stop(snip.proc)
         _stop(ctl)
         log.close()
+        executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=ctx)
