@@ -111,7 +111,7 @@ def lockstep_run(out: Path, duration: float, env) -> dict:
             [str(PLANT_EXE), '--ros-args', '--params-file', str(PLANT_CFG), '--params-file', str(EXP),
              '-p', f'max_sim_time_s:={duration}',
              '-p', 'ready_wait_for:=adaptive_controller' + (',wdm_bag_recorder' if bag else '')],
-            env=env, stdout=logs['plant'], stderr=subprocess.STDOUT, timeout=180)
+            env=env, stdout=logs['plant'], stderr=subprocess.STDOUT, timeout=90)
         wall = time.monotonic() - t0
     finally:
         # the controller first: it waits until every reader acknowledged its messages; then the recorders

@@ -39,6 +39,7 @@ import json
 import os
 from typing import Callable, Dict, Iterable, List, Mapping, Sequence
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSCompatibility, QoSProfile,
                        ReliabilityPolicy, qos_check_compatible)
@@ -47,6 +48,12 @@ from std_msgs.msg import String
 from wdm_ros.topics import READY
 
 POLL_PERIOD_S = 0.05   # s between match-state polls (the handshake's latency, not a settle time)
+
+
+def _poll_timer(node: Node, callback):
+    """A steady-clock timer: with use_sim_time a node's own timers stand still until /clock runs,
+    and /clock runs only after this handshake."""
+    return node.create_timer(POLL_PERIOD_S, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 def ready_qos() -> QoSProfile:
@@ -120,7 +127,7 @@ class Announcer:
         self.subscriptions = subscriptions
         self.last = None
         self.pub = node.create_publisher(String, READY, ready_qos())
-        self.timer = node.create_timer(POLL_PERIOD_S, self.update)
+        self.timer = _poll_timer(node, self.update)
         self.update()
 
     def state(self) -> Dict[str, int]:
@@ -165,7 +172,7 @@ class ReadyGate:
                                             QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                                                        reliability=ReliabilityPolicy.RELIABLE,
                                                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self.timer = node.create_timer(POLL_PERIOD_S, self.check)
+        self.timer = _poll_timer(node, self.check)
 
     def _on_ready(self, msg: String) -> None:
         try:
