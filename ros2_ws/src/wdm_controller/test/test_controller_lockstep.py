@@ -37,7 +37,7 @@ FILES = [str(PLANT_CFG), str(CFG / 'adaptive_controller.yaml'), str(EXP)]
 CYCLES = 3
 DURATION = CYCLES * 16.7
 LOAD_RUNS = 10
-LOAD_DURATION = 4.0        # s of sim time per loaded run (245 steps): the start-up is what is tested
+LOAD_DURATION = 2.0        # s of sim time per loaded run (123 steps): the start-up is what is tested
 RATE_HZ = 61.03
 
 pytestmark = pytest.mark.skipif(not (CTL_EXE.exists() and PLANT_EXE.exists()),
@@ -115,9 +115,14 @@ def lockstep_run(out: Path, duration: float, env) -> dict:
         wall = time.monotonic() - t0
     finally:
         # the controller first: it waits until every reader acknowledged its messages; then the recorders
-        for name in ('ctl', 'rec', 'bag'):
-            if name in procs:
-                _stop(procs[name])
+        if 'ctl' in procs:
+            _stop(procs['ctl'])
+        recorders = [procs[n] for n in ('rec', 'bag') if n in procs]
+        for p in recorders:
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+        for p in recorders:
+            _stop(p)
         for fh in logs.values():
             fh.close()
     assert plant.returncode == 0, (out / 'plant.log').read_text()

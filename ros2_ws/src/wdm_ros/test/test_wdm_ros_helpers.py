@@ -9,7 +9,7 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 from wdm_ros.params import ParamSpec, declare_params
 from wdm_ros.time import from_stamp, ns_to_stamp, stamp_to_ns, to_stamp
-from wdm_ros.topics import estimates_qos, monitor_qos, rig_qos
+from wdm_ros.topics import estimates_qos, latched_qos, monitor_qos, rig_qos
 
 
 @pytest.fixture
@@ -32,7 +32,9 @@ def test_stamp_round_trip():
 def test_qos_profiles():
     assert rig_qos().reliability == ReliabilityPolicy.RELIABLE
     assert rig_qos().durability == DurabilityPolicy.VOLATILE
-    assert estimates_qos().durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert estimates_qos() == rig_qos()   # /wdm/estimates: the complete stream
+    assert latched_qos().durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert latched_qos().depth == 1        # the publisher keeps only the newest: a late joiner gets that
     assert monitor_qos().reliability == ReliabilityPolicy.BEST_EFFORT
 
 
