@@ -206,3 +206,11 @@ def test_ten_lockstep_runs_under_load_record_every_step(tmp_path, cpu_load):
                       f'worst |ros - batch| {worst:.2e} rad, {run["wall"]:.1f} s wall')
     report.append(f'{LOAD_RUNS} runs in {time.monotonic() - t_all:.1f} s, load average {os.getloadavg()}')
     print('\n'.join(report), file=sys.stderr)
+
+
+@pytest.mark.parametrize('exe', [PLANT_EXE, CTL_EXE], ids=['plant_sim', 'adaptive_controller'])
+def test_a_malformed_ready_wait_for_refuses_to_start(exe):
+    proc = subprocess.run([str(exe), '--ros-args', '-p', 'lockstep:=true', '-p', 'ready_wait_for:=adaptive-controller'],
+                          env=_env(), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "invalid parameter 'ready_wait_for'" in proc.stderr and 'not a ROS node name' in proc.stderr
