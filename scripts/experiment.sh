@@ -57,6 +57,12 @@ cleanup() {  # SIGTERM (background jobs of a script ignore SIGINT), SIGKILL afte
     done
 }
 trap cleanup EXIT
+stop_one() {  # stop_one PID: SIGTERM, SIGKILL after 10 s
+    kill -TERM "$1" 2>/dev/null || true
+    for _ in $(seq 100); do kill -0 "$1" 2>/dev/null || break; sleep 0.1; done
+    kill -KILL "$1" 2>/dev/null || true
+    wait "$1" 2>/dev/null || true
+}
 start() {  # start LOGNAME PKG EXE ARGS...: a node in the background, its pid remembered
     local log="$1"; shift
     "$ROOT/scripts/run_node.sh" "$@" >"$RUN/logs/$log.log" 2>&1 &
@@ -173,7 +179,11 @@ if [ -z "$HARDWARE" ]; then
     RC=$?
     set -e
     WALL=$(python3 -c "import time; print(round(time.time() - $T0, 1))")
-    sleep 1   # let the recorders take the last messages
+    # end of run, in order: the controller (or excitation node) first -- it waits until every
+    # subscriber acknowledged its last messages -- then the recorders, which write what is queued
+    for i in "${!PIDS[@]}"; do
+        case "${NODE_LOGS[$i]}" in controller|excitation) stop_one "${PIDS[$i]}" ;; esac
+    done
     cleanup
     PIDS=()
     trap - EXIT
