@@ -7,9 +7,10 @@ between, so a recording lost its first steps under load even after a 1 s settle.
 
 The handshake checks every writer -> reader edge from both ends:
 
-* Reader side -- :class:`Announcer`.  Every rig node announces, on the latched topic
+* Reader side -- :class:`Announcer`.  plant_sim, adaptive_controller, the excitation node,
+  state_recorder and the bag recorder announce, on the latched topic
   ``/wdm/ready`` (std_msgs/String, JSON; RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1 per node),
-  its node name and, for each topic it subscribes to, how many publishers its subscription
+  their node name and, for each topic subscribed, how many publishers its subscription
   has matched (``Subscription.get_publisher_count()``, the reader's own match state).  It
   re-announces whenever a count changes.  Announcing never waits for anything, so the
   handshake cannot deadlock.
@@ -28,7 +29,8 @@ and at the reader (announced by the reader, and the announcement is latched, so 
 the writer whenever the two discover each other) before the first step exists.  RELIABLE
 delivery between matched endpoints then loses nothing.  This is a condition, not a delay:
 under any load the gate just opens later.  The announcements on /wdm/ready are themselves
-TRANSIENT_LOCAL, so they are not subject to the race they close.
+TRANSIENT_LOCAL, so they are not subject to the race they close.  The polls run on a steady
+clock: a use_sim_time node's own timers stand still until /clock runs, i.e. until after this.
 
 Limits: node names must be unique in the domain (as ROS requires anyway); a consumer that
 subscribes to a topic only after discovering its publisher (a recorder in ``--all`` mode
