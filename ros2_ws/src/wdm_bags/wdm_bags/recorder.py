@@ -10,16 +10,16 @@ from typing import Dict, List, Optional
 
 from . import bagfile as bf
 
-# The rig's topics, their types and the QoS their publishers offer (wdm_ros.topics).  These
-# are subscribed at start-up, before discovery, so a fast (lockstep) run is recorded from
-# its first message.  (type, durability)
+# The rig's topics and their types.  These are subscribed at start-up, before discovery, with
+# the rig QoS (wdm_ros.topics.rig_qos: all are RELIABLE + VOLATILE), so a fast (lockstep) run is
+# recorded from its first message; the bag's QoS record comes from the real publishers' offers.
 RIG_TYPES = {
-    '/wdm/encoder': ('wdm_msgs/msg/EncoderReading', 'volatile'),
-    '/wdm/wing_cmd': ('wdm_msgs/msg/WingCommand', 'volatile'),
-    '/wdm/wing_angle': ('wdm_msgs/msg/WingAngle', 'volatile'),
-    '/wdm/estimates': ('wdm_msgs/msg/ParameterEstimates', 'transient_local'),
-    '/wdm/controller_state': ('wdm_msgs/msg/ControllerState', 'volatile'),
-    '/clock': ('rosgraph_msgs/msg/Clock', 'volatile'),
+    '/wdm/encoder': 'wdm_msgs/msg/EncoderReading',
+    '/wdm/wing_cmd': 'wdm_msgs/msg/WingCommand',
+    '/wdm/wing_angle': 'wdm_msgs/msg/WingAngle',
+    '/wdm/estimates': 'wdm_msgs/msg/ParameterEstimates',
+    '/wdm/controller_state': 'wdm_msgs/msg/ControllerState',
+    '/clock': 'rosgraph_msgs/msg/Clock',
 }
 RIG_TOPICS = list(RIG_TYPES)
 SUB_DEPTH = 10000          # 10 s of the encoder at 1 kHz queued in the middleware
@@ -114,15 +114,15 @@ class Recorder:
     def presubscribe(self) -> None:
         """Subscribe to the selected rig topics right away (known types), so a fast run is
         recorded from its first message; their channels come when the publishers do."""
-        for topic, (msgtype, durability) in RIG_TYPES.items():
+        for topic, msgtype in RIG_TYPES.items():
             if not self.select(topic) or topic in self.subscribed:
                 continue
             try:
                 cls = _import_type(msgtype)
             except (ImportError, AttributeError):
                 continue
-            from wdm_ros.topics import estimates_qos, rig_qos
-            offer = _qos_dict(estimates_qos() if durability == 'transient_local' else rig_qos())
+            from wdm_ros.topics import rig_qos
+            offer = _qos_dict(rig_qos())
             self.subscribe(topic, msgtype, cls, [offer], '')
 
     def subscribe(self, topic: str, msgtype: str, cls, offers: List[Dict],
