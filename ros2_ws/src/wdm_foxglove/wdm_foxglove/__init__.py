@@ -1,0 +1,1 @@
+"""Live view of the WDM rig in Foxglove (WebSocket bridge, layout)."""
