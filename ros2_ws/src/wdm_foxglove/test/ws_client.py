@@ -43,6 +43,8 @@ class FoxgloveClient:
         self.server_info: Optional[dict] = None
         self.channels: Dict[str, dict] = {}       # topic -> advertised channel
         self.status: List[dict] = []
+        self.idle = None
+        self.stores: Dict[tuple, object] = {}     # (schema name, text) -> rosbags typestore
         self.subs: Dict[int, str] = {}            # subscription id -> topic
         self.received: Dict[str, List[tuple]] = {}  # topic -> [(recv_ns, log_time_ns, payload)]
 
@@ -52,16 +54,21 @@ class FoxgloveClient:
         return cls(ws)
 
     async def pump(self, seconds: float, until=None) -> bool:
-        """Handle incoming frames for ``seconds`` (or until ``until()`` is true); return until()."""
+        """Handle incoming frames for ``seconds`` (or until ``until()`` is true); return until().
+
+        ``self.idle`` (if set) is called between frames and at least every 10 ms.
+        """
         end = time.monotonic() + seconds
         while until is None or not until():
             left = end - time.monotonic()
             if left <= 0:
                 break
+            if self.idle is not None:
+                self.idle()
             try:
-                frame = await asyncio.wait_for(self.ws.recv(), left)
+                frame = await asyncio.wait_for(self.ws.recv(), min(left, 0.01))
             except asyncio.TimeoutError:
-                break
+                continue
             recv_ns = time.time_ns()
             if isinstance(frame, bytes):
                 if frame[0] == OP_MESSAGE_DATA:
@@ -100,8 +107,10 @@ class FoxgloveClient:
     def decode(self, topic: str, payload: bytes):
         """The message, deserialized by rosbags from the schema the server advertised."""
         ch = self.channels[topic]
-        store = typestore_from_schema(ch['schemaName'], ch['schema'])
-        return store.deserialize_cdr(payload, ch['schemaName'])
+        key = (ch['schemaName'], ch['schema'])
+        if key not in self.stores:
+            self.stores[key] = typestore_from_schema(*key)
+        return self.stores[key].deserialize_cdr(payload, ch['schemaName'])
 
     async def close(self) -> None:
         await self.ws.close()
