@@ -84,7 +84,7 @@ async def _watch(url, direct, procs):
             # the full definition with its dependencies, so no wdm_msgs is needed to decode it
             assert 'MSG: std_msgs/Header' in ch['schema'] and 'MSG: builtin_interfaces/Time' in ch['schema']
         assert client.channels['/wdm/estimates']['schemaName'] == 'wdm_msgs/msg/ParameterEstimates'
-        await client.subscribe(WATCHED)
+        await client.subscribe_flowing(WATCHED)
         # a late topic of another kind: /diagnostics published by the test itself
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
         diag_pub = direct.node.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -117,11 +117,13 @@ async def _watch(url, direct, procs):
 
 
 def test_live_values_and_rate_over_websocket(procs, rclpy_context):
-    _, url = procs.bridge()   # the defaults: BEST_EFFORT subscriptions, read-only
+    bridge, url = procs.bridge()   # the defaults: RELIABLE subscriptions, read-only
     direct = Direct(rclpy_context)
     try:
         client = asyncio.run(_watch(url, direct, procs))
-        # let the direct subscriber (same process, its own thread) catch up with the client
+        counts = {t: len(client.received[t]) for t in WATCHED}
+        assert all(counts.values()), (counts, bridge.log.read_text())
+        # let the direct subscriber catch up with the client
         last = {t: _key(client.decode(t, client.received[t][-1][2])) for t in WATCHED}
         end = time.monotonic() + 10
         while time.monotonic() < end and not all(last[t] in direct.got[t] for t in WATCHED):
@@ -133,13 +135,15 @@ def test_live_values_and_rate_over_websocket(procs, rclpy_context):
         assert len(frames) > 150, f'{topic}: {len(frames)} messages in 6 s'
         decoded = [client.decode(topic, payload) for _, _, payload in frames]
         direct_msgs = direct.got[topic]
-        # every message the client got is one the controller published (same stamp, same values)
-        common = [m for m in decoded if _key(m) in direct_msgs]
-        assert len(common) == len(decoded), (topic, len(common), len(decoded))
-        assert len({_key(m) for m in decoded}) == len(decoded)
-        # and the client got what the direct subscriber got in that span (BEST_EFFORT: rare loss)
+        keys = {_key(m) for m in decoded}
+        assert len(keys) == len(decoded)
+        # the bridge lost nothing: every message the direct subscriber got in that span came through
         span = [k for k in direct_msgs if _key(decoded[0]) <= k <= _key(decoded[-1])]
-        assert len(decoded) >= 0.97 * len(span), (topic, len(decoded), len(span))
+        assert set(span) <= keys, (topic, len(set(span) - keys), len(span))
+        # the values: the same as the direct subscriber's.  (That subscriber, in this loaded test
+        # process, has been seen to miss samples the bridge forwarded; compare those it has.)
+        common = [m for m in decoded if _key(m) in direct_msgs]
+        assert len(common) >= 0.9 * len(decoded), (topic, len(common), len(decoded))
         # the rate: from the forwarded log times (the controller's publish times, ns)
         rate = (len(frames) - 1) / ((frames[-1][1] - frames[0][1]) * 1e-9)
         stamp_s = [k[0] + k[1] * 1e-9 for k in sorted(span)]

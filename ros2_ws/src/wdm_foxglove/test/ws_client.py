@@ -44,6 +44,7 @@ class FoxgloveClient:
         self.channels: Dict[str, dict] = {}       # topic -> advertised channel
         self.status: List[dict] = []
         self.idle = None
+        self.next_sub = 0
         self.stores: Dict[tuple, object] = {}     # (schema name, text) -> rosbags typestore
         self.subs: Dict[int, str] = {}            # subscription id -> topic
         self.received: Dict[str, List[tuple]] = {}  # topic -> [(recv_ns, log_time_ns, payload)]
@@ -91,10 +92,32 @@ class FoxgloveClient:
     async def subscribe(self, topics) -> None:
         subs = []
         for topic in topics:
-            sub_id = len(self.subs) + 1
+            self.next_sub += 1
+            sub_id = self.next_sub
             self.subs[sub_id] = topic
             subs.append({'id': sub_id, 'channelId': self.channels[topic]['id']})
         await self.ws.send(json.dumps({'op': 'subscribe', 'subscriptions': subs}))
+
+    async def unsubscribe(self, topics) -> None:
+        ids = [i for i, t in self.subs.items() if t in topics]
+        for i in ids:
+            del self.subs[i]
+        await self.ws.send(json.dumps({'op': 'unsubscribe', 'subscriptionIds': ids}))
+
+    async def subscribe_flowing(self, topics, attempts: int = 5, wait_s: float = 2.0) -> None:
+        """Subscribe and wait for data; re-subscribe a channel that stays silent.
+
+        foxglove-sdk 0.30.3 can answer a subscription sent right after a channel's advertisement
+        with 'attempted to subscribe to unknown channel' (its log) and nothing else.
+        """
+        await self.subscribe(topics)
+        for _ in range(attempts):
+            if await self.pump(wait_s, lambda: all(self.received.get(t) for t in topics)):
+                return
+            silent = [t for t in topics if not self.received.get(t)]
+            await self.unsubscribe(silent)
+            await self.subscribe(silent)
+        raise AssertionError(f'no data on {silent} after {attempts} subscriptions')
 
     async def advertise(self, channel_id: int, topic: str, schema_name: str, schema: str = '') -> None:
         await self.ws.send(json.dumps({'op': 'advertise', 'channels': [{

@@ -14,7 +14,7 @@ import sys
 
 import foxglove
 from foxglove import Channel, Schema
-from foxglove.websocket import Capability, StatusLevel
+from foxglove.websocket import Capability, ServerListener, StatusLevel
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -32,8 +32,8 @@ SPECS = [
               'regular expression (when topics is empty)'),
     ParamSpec('client_publish', False, 'let Foxglove clients publish into the graph (never on '
               '/wdm/wing_cmd)'),
-    ParamSpec('reliable', False, 'RELIABLE subscriptions (default BEST_EFFORT: no acknowledgements '
-              'back to the controller)'),
+    ParamSpec('reliable', True, 'RELIABLE subscriptions (false = BEST_EFFORT; in a test, BEST_EFFORT '
+              'got nothing of the TRANSIENT_LOCAL /wdm/estimates when the bridge started first)'),
     ParamSpec('discovery_period_s', 1.0, 'period of looking for new topics, s', 0.01, 60.0),
 ]
 QUEUE_DEPTH = 100
@@ -44,7 +44,7 @@ def _import_type(msgtype: str):
     return getattr(importlib.import_module(f'{pkg}.{ns}'), name)
 
 
-class BridgeListener:
+class BridgeListener(ServerListener):
     """foxglove-sdk server callbacks (they run on the server's threads): hand over to the node."""
 
     def __init__(self, node: 'FoxgloveBridge') -> None:
