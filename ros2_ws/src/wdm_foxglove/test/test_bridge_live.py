@@ -92,9 +92,9 @@ async def _watch(url, direct, procs):
         # measure once the controller tracks (its maneuver starts ~2 s after the first fresh sample)
         t0 = time.monotonic()
 
-        def tracking():
+        def tracking():   # (and the test's direct subscriber matched too: it is the reference)
             frames = client.received.get('/wdm/controller_state')
-            return bool(frames) and math.isfinite(client.decode('/wdm/controller_state', frames[-1][2]).e)
+            return bool(frames) and all(direct.got.values()) and math.isfinite(client.decode('/wdm/controller_state', frames[-1][2]).e)
         while not tracking() and time.monotonic() - t0 < 30:
             await client.pump(0.25)
         assert tracking(), ctl.log.read_text()
@@ -140,10 +140,9 @@ def test_live_values_and_rate_over_websocket(procs, rclpy_context):
         # the bridge lost nothing: every message the direct subscriber got in that span came through
         span = [k for k in direct_msgs if _key(decoded[0]) <= k <= _key(decoded[-1])]
         assert set(span) <= keys, (topic, len(set(span) - keys), len(span))
-        # the values: the same as the direct subscriber's.  (That subscriber, in this loaded test
-        # process, has been seen to miss samples the bridge forwarded; compare those it has.)
+        # and every message the client got is one the controller published, with the same values
         common = [m for m in decoded if _key(m) in direct_msgs]
-        assert len(common) >= 0.9 * len(decoded), (topic, len(common), len(decoded))
+        assert len(common) == len(decoded), (topic, len(common), len(decoded))
         # the rate: from the forwarded log times (the controller's publish times, ns)
         rate = (len(frames) - 1) / ((frames[-1][1] - frames[0][1]) * 1e-9)
         stamp_s = [k[0] + k[1] * 1e-9 for k in sorted(span)]
