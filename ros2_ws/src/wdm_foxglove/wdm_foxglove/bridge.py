@@ -19,6 +19,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from wdm_bags.bagfile import MissingDefinitionError, message_definition
+from wdm_core.errors import ConfigError
 from wdm_foxglove import policy
 from wdm_ros.params import ParamSpec, declare_params
 from wdm_ros.run import run_node
@@ -77,10 +78,14 @@ class FoxgloveBridge(Node):
         self.requests = queue.SimpleQueue()
         self.wake = self.create_guard_condition(self.handle_requests)
         caps = [Capability.ClientPublish] if self.cfg.client_publish else []
-        self.server = foxglove.start_server(
-            name='wdm_foxglove_bridge', host=self.cfg.address, port=self.cfg.port,
-            capabilities=caps, supported_encodings=[policy.MESSAGE_ENCODING],
-            server_listener=BridgeListener(self))
+        try:
+            self.server = foxglove.start_server(
+                name='wdm_foxglove_bridge', host=self.cfg.address, port=self.cfg.port,
+                capabilities=caps, supported_encodings=[policy.MESSAGE_ENCODING],
+                server_listener=BridgeListener(self))
+        except Exception as exc:   # the SDK raises its own error type for a failed bind
+            raise ConfigError('port', f'cannot listen on {self.cfg.address}:{self.cfg.port} ({exc}); '
+                              'is another bridge running? Stop it or choose another port') from None
         self.get_logger().info(
             f'Foxglove WebSocket server listening on ws://{self.cfg.address}:{self.server.port} '
             f'(client publishing {"ENABLED" if self.cfg.client_publish else "disabled"})')

@@ -44,26 +44,26 @@ def make_config(values: dict) -> BridgeConfig:
     try:
         ipaddress.ip_address(address)
     except ValueError:
-        raise ConfigError(f"'address' = {values['address']!r} is not an IP address; use "
+        raise ConfigError('address', f"{values['address']!r} is not an IP address; use "
                           "127.0.0.1 (this computer only, the default) or the rig computer's "
                           "lab-network address (0.0.0.0 = every interface)") from None
     port = int(values['port'])
     if not 0 <= port <= 65535:
-        raise ConfigError(f"'port' = {port} is outside 0..65535 (Foxglove's default is 8765; "
+        raise ConfigError('port', f"{port} is outside 0..65535 (Foxglove's default is 8765; "
                           "0 = any free port, printed at start-up)")
     topics = tuple(str(t) for t in values['topics'] if str(t))
     for topic in topics:
         if not topic.startswith('/'):
-            raise ConfigError(f"'topics' entry {topic!r} is not an absolute topic name "
+            raise ConfigError('topics', f"entry {topic!r} is not an absolute topic name "
                               "(write it with its leading '/', e.g. /wdm/estimates)")
     regex = str(values['topic_regex'])
     try:
         re.compile(regex)
     except re.error as exc:
-        raise ConfigError(f"'topic_regex' = {regex!r} is not a regular expression ({exc})") from None
+        raise ConfigError('topic_regex', f"{regex!r} is not a regular expression ({exc})") from None
     period = float(values['discovery_period_s'])
     if not period > 0.0:
-        raise ConfigError(f"'discovery_period_s' = {period} must be > 0 s")
+        raise ConfigError('discovery_period_s', f"{period} must be > 0 s")
     return BridgeConfig(address=address, port=port, topics=topics, topic_regex=regex,
                         client_publish=bool(values['client_publish']),
                         reliable=bool(values['reliable']), discovery_period_s=period)
