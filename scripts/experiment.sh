@@ -2,7 +2,7 @@
 # Run one of the paper's experiments with the real nodes (plant simulator + adaptive controller):
 #
 #   scripts/experiment.sh NAME [--cycles N] [--realtime] [--out DIR] [--warm ESTIMATES.yaml]
-#                         [--hardware emulated-serial|emulated-sysfs]
+#                         [--hardware emulated-serial|emulated-sysfs] [--live]
 #
 # NAME: delta_nonadaptive | delta_adaptive | delta_high_rate | delta_large_high_rate |
 #       f18_no_inertia | f18_adaptive | open_loop_excitation
@@ -10,10 +10,11 @@
 # DIR/<name>_<UTC timestamp>/ (DIR default: bags/): bag/ (wdm_bags record, when installed),
 # csv/ (controller_state.csv, estimates.csv, wing_cmd.csv), estimates.yaml (the final estimates: pass
 # it to --warm for a warm start), summary.json, logs/.  Prints the per-cycle summary.
+# --live: also start wdm_foxglove's foxglove_bridge (Foxglove: ws://127.0.0.1:8765; README "Watch a run live").
 # Uses ROS_DOMAIN_ID from the environment (a random one in 100..200 if unset).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 64; }
+usage() { sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 64; }
 [ $# -ge 1 ] || usage
 NAME="$1"; shift
 CYCLES=8; REALTIME=0; OUTBASE="$ROOT/bags"; WARM=""; HARDWARE=""
@@ -24,6 +25,7 @@ while [ $# -gt 0 ]; do
         --out) OUTBASE="$2"; shift 2 ;;
         --warm) WARM="$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"; shift 2 ;;
         --hardware) HARDWARE="$2"; shift 2 ;;
+        --live) LIVE=1; shift ;;
         -h|--help) usage ;;
         *) echo "experiment.sh: unknown option '$1'" >&2; usage ;;
     esac
@@ -91,6 +93,11 @@ else
     echo "[experiment] wdm_bags record not installed: CSV only"
 fi
 start state_recorder wdm_controller state_recorder --ros-args -p "out_dir:=$RUN/csv"
+if [ "${LIVE:-0}" = 1 ]; then   # --live: the Foxglove bridge (wdm_foxglove), its log in logs/
+    start foxglove_bridge wdm_foxglove foxglove_bridge --ros-args --params-file \
+        "$ROOT/ros2_ws/install/wdm_foxglove/share/wdm_foxglove/config/foxglove_bridge.yaml"
+    echo "[experiment] live: open Foxglove > Open connection > Foxglove WebSocket > ws://127.0.0.1:8765"
+fi
 
 # ---- hardware: the emulated rig (hw dev's emulator + hw_bridge) replaces plant_sim ---------------
 HWRUN="$ROOT/ros2_ws/install/wdm_hw_bridge/share/wdm_hw_bridge/scripts/run_emulated.sh"
