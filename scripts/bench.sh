@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
 # Issue 6's benchmarks, one command:  scripts/bench.sh [--quick] [--sections loop,step,sim,analysis,player,recording]
+#   scripts/bench.sh --foxglove [--duration S]: the Foxglove bridge's cost instead (bench/foxglove_bench.py).
 #   --quick: short runs (about 10 minutes); without it the full run (~50 minutes: a 30-minute recording,
 #            3 x 3000 controller periods per timing mode).
 # Prints the table, writes bench/results/<mode>_<UTC>.json (+ latest_<mode>.json) and regenerates
@@ -18,4 +19,6 @@ for exe in wdm_bags/lib/wdm_bags/record wdm_bags/lib/wdm_bags/play wdm_bags/lib/
            wdm_plant_sim/lib/wdm_plant_sim/plant_sim wdm_controller/lib/wdm_controller/adaptive_controller; do
     [ -x "ros2_ws/install/$exe" ] || { echo "bench.sh: ros2_ws/install/$exe missing; run: bash scripts/setup.sh" >&2; exit 1; }
 done
+# issue 12: the Foxglove bridge's CPU and added latency (its own section of docs/benchmarks.md)
+[ "${1:-}" = "--foxglove" ] && { shift; exec python bench/foxglove_bench.py "$@"; }
 exec python bench/run_all.py "$@"

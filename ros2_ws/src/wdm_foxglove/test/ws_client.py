@@ -57,15 +57,18 @@ class FoxgloveClient:
     async def pump(self, seconds: float, until=None) -> bool:
         """Handle incoming frames for ``seconds`` (or until ``until()`` is true); return until().
 
-        ``self.idle`` (if set) is called between frames and at least every 10 ms.
+        ``self.idle`` (if set) is called between frames, at most every 2 ms, and at least every 10 ms.
         """
         end = time.monotonic() + seconds
+        last_idle = 0.0
         while until is None or not until():
-            left = end - time.monotonic()
+            now = time.monotonic()
+            left = end - now
             if left <= 0:
                 break
-            if self.idle is not None:
+            if self.idle is not None and now - last_idle >= 0.002:
                 self.idle()
+                last_idle = now
             try:
                 frame = await asyncio.wait_for(self.ws.recv(), min(left, 0.01))
             except asyncio.TimeoutError:
