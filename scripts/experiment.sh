@@ -10,7 +10,7 @@
 # DIR/<name>_<UTC timestamp>/ (DIR default: bags/): bag/ (wdm_bags record, when installed),
 # csv/ (controller_state.csv, estimates.csv, wing_cmd.csv), estimates.yaml (the final estimates: pass
 # it to --warm for a warm start), summary.json, logs/.  Prints the per-cycle summary.
-# --live: also start wdm_foxglove's foxglove_bridge (Foxglove: ws://127.0.0.1:8765; README "Watch a run live").
+# --live: also start wdm_foxglove's foxglove_bridge (Foxglove: ws://127.0.0.1:8765); implies --realtime.
 # Uses ROS_DOMAIN_ID from the environment (a random one in 100..200 if unset).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -25,7 +25,7 @@ while [ $# -gt 0 ]; do
         --out) OUTBASE="$2"; shift 2 ;;
         --warm) WARM="$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"; shift 2 ;;
         --hardware) HARDWARE="$2"; shift 2 ;;
-        --live) LIVE=1; shift ;;
+        --live) LIVE=1; REALTIME=1; shift ;;   # real time: lockstep's start gate counts subscribers
         -h|--help) usage ;;
         *) echo "experiment.sh: unknown option '$1'" >&2; usage ;;
     esac

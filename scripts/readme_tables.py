@@ -28,6 +28,7 @@ NODES = {
     'adaptive_controller': ('wdm_controller.params', 'SPECS'),
     'hw_bridge': ('wdm_hw_bridge.config', 'PARAMS'),
     'excitation': ('wdm_bags.excitation_node', 'SPECS'),
+    'foxglove_bridge': ('wdm_foxglove.bridge', 'SPECS'),
 }
 
 
@@ -52,7 +53,8 @@ def render(node: str) -> str:
     lines = ['| parameter | default | range | description |', '|---|---|---|---|']
     for name, default, rng, description in _rows(node):
         text = str(description).replace('|', '\\|').replace('\n', ' ')
-        lines.append(f'| `{name}` | `{default!r}` | {rng} | {text} |')
+        shown = repr(default).replace('|', '\\|')
+        lines.append(f'| `{name}` | `{shown}` | {rng} | {text} |')
     return '\n'.join(lines)
 
 

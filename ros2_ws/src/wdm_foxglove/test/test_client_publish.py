@@ -76,6 +76,7 @@ def test_client_publish_refused_by_default_and_never_on_wing_cmd(procs, rclpy_co
     try:
         # default: read-only
         bridge, url = procs.bridge('bridge_default')
+        assert url.startswith('ws://127.0.0.1:')   # bound to loopback by default
         client = asyncio.run(_attempt(url, listener))
         assert 'clientPublish' not in client.server_info['capabilities']
         assert listener.chatter == [] and listener.wing_cmd == []

@@ -33,8 +33,8 @@ SPECS = [
               'regular expression (when topics is empty)'),
     ParamSpec('client_publish', False, 'let Foxglove clients publish into the graph (never on '
               '/wdm/wing_cmd)'),
-    ParamSpec('reliable', True, 'RELIABLE subscriptions (false = BEST_EFFORT; in a test, BEST_EFFORT '
-              'got nothing of the TRANSIENT_LOCAL /wdm/estimates when the bridge started first)'),
+    ParamSpec('reliable', True, 'RELIABLE subscriptions, KEEP_LAST 100 (never blocks a publisher); '
+              'false = BEST_EFFORT'),
     ParamSpec('discovery_period_s', 1.0, 'period of looking for new topics, s', 0.01, 60.0),
 ]
 QUEUE_DEPTH = 100
