@@ -19,6 +19,7 @@ import asyncio
 import datetime as _dt
 import os
 import re
+import struct
 import sys
 import time
 from pathlib import Path
@@ -31,6 +32,11 @@ from ws_client import FoxgloveClient  # noqa: E402
 
 DOC = ROOT / 'docs' / 'benchmarks.md'
 BEGIN, END = '<!-- BEGIN foxglove -->', '<!-- END foxglove -->'
+
+
+def _stamp(cdr: bytes):
+    """header.stamp (sec, nanosec) of a CDR message that starts with a std_msgs/Header."""
+    return struct.unpack_from('<iI', cdr, 4)
 
 
 def _url(log_path: Path, proc, timeout_s: float = 60.0) -> str:
@@ -56,6 +62,7 @@ class DirectHop:
         rclpy.init()
         self.node = rclpy.create_node('foxglove_bench_direct')
         self.lat_ms, self.on = [], False
+        self.recv_ns = {}   # header stamp (sec, nanosec) -> receipt time, ns
         self.node.create_subscription(ControllerState, topics.CONTROLLER_STATE, self.cb,
                                       topics.rig_qos(), raw=True)
         self.executor = SingleThreadedExecutor()
@@ -68,6 +75,7 @@ class DirectHop:
         now = time.time_ns()
         if self.on and info and info.get('source_timestamp'):
             self.lat_ms.append((now - info['source_timestamp']) * 1e-6)
+            self.recv_ns[_stamp(data)] = now
 
 
 async def _measure(url: str, bridge_pid: int, duration_s: float, direct: DirectHop) -> dict:
@@ -97,6 +105,9 @@ async def _measure(url: str, bridge_pid: int, duration_s: float, direct: DirectH
         frames = client.received.get('/wdm/controller_state', [])
         out['latency_ws_ms'] = pcts([(r - lt) * 1e-6 for r, lt, _ in frames])
         out['latency_direct_ms'] = pcts(direct.lat_ms)
+        # per message: WebSocket receipt - direct DDS receipt of the same message (same process)
+        pairs = [(r - direct.recv_ns[_stamp(p)]) * 1e-6 for r, _, p in frames if _stamp(p) in direct.recv_ns]
+        out['added_ms'] = pcts(pairs)
         out['window_s'] = wall
     finally:
         await client.close()
@@ -105,7 +116,7 @@ async def _measure(url: str, bridge_pid: int, duration_s: float, direct: DirectH
 
 def _section(res: dict, json_path: Path) -> str:
     f = lambda x, n=3: f'{x:.{n}g}'  # noqa: E731
-    ws, d = res['latency_ws_ms'], res['latency_direct_ms']
+    ws, d, a = res['latency_ws_ms'], res['latency_direct_ms'], res['added_ms']
     rows = '\n'.join(f"| `{t}` | {v['messages']} | {v['rate_hz']:.2f} |" for t, v in res['topics'].items())
     return f"""{BEGIN}
 ## Foxglove bridge (wdm_foxglove, issue 12)
@@ -119,7 +130,7 @@ suite's independent client (`websockets`) subscribed to every channel for {res['
 |---|---|---|
 | bridge CPU, every topic forwarded to one client, % of one core | {f(res['cpu_pct'])} % | no client connected: {f(res['cpu_idle_pct'])} % |
 | controller publish -> WebSocket client receipt, `/wdm/controller_state`, p50 / p99 / max | {f(ws['p50'])} / {f(ws['p99'])} / {f(ws['max'])} ms (n = {ws['n']}) | one DDS hop (rclpy subscriber, a thread of the client process) p50 / p99 {f(d['p50'])} / {f(d['p99'])} ms |
-| added by the bridge (p50 / p99 differences) | {f(ws['p50'] - d['p50'])} / {f(ws['p99'] - d['p99'])} ms | |
+| added by the bridge, per message: WebSocket receipt - direct DDS receipt, p50 / p99 | {f(a['p50'])} / {f(a['p99'])} ms (n = {a['n']}) | |
 
 | topic | messages | rate (Hz) |
 |---|---|---|
