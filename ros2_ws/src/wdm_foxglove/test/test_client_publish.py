@@ -63,6 +63,7 @@ async def _attempt(url, listener, seconds=3.0):
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             await client.publish(1, _cdr_string('from foxglove'))
+            await client.publish(1, b'\x00\x01\x00\x00\xff\xff\xff\x7f')   # malformed: dropped
             await client.publish(2, _wing_cmd_cdr())
             await client.pump(0.05)
         await client.pump(0.5)
@@ -87,7 +88,9 @@ def test_client_publish_refused_by_default_and_never_on_wing_cmd(procs, rclpy_co
         bridge, url = procs.bridge('bridge_publish', 'client_publish:=true')
         client = asyncio.run(_attempt(url, listener))
         assert 'clientPublish' in client.server_info['capabilities']
-        assert listener.chatter and listener.chatter[-1].data == 'from foxglove', bridge.log.read_text()
+        assert listener.chatter, bridge.log.read_text()
+        assert all(m.data == 'from foxglove' for m in listener.chatter)
+        assert 'dropped a malformed message' in bridge.log.read_text()
         assert listener.wing_cmd == []
         assert listener.bridge_publishers() == ['/foxglove_test/chatter']
         refusals = [s['message'] for s in client.status if s.get('level') == 2]

@@ -17,6 +17,7 @@ from foxglove import Channel, Schema
 from foxglove.websocket import Capability, ServerListener, StatusLevel
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 
 from wdm_bags.bagfile import MissingDefinitionError, message_definition
 from wdm_core.errors import ConfigError
@@ -61,8 +62,15 @@ class BridgeListener(ServerListener):
 
     def on_message_data(self, client, client_channel_id: int, data: bytes) -> None:
         pub = self.node.client_pubs.get((client.id, client_channel_id))
-        if pub is not None:
-            pub.publish(data)
+        if pub is None:
+            return
+        try:   # only well-formed messages of the advertised type reach the graph
+            deserialize_message(data, pub.msg_type)
+        except Exception as exc:   # rclpy raises its own error types for a malformed buffer
+            self.node.get_logger().warning(f'client {client.id}: dropped a malformed message on '
+                                           f'{pub.topic_name} ({exc})', throttle_duration_sec=5.0)
+            return
+        pub.publish(data)
 
 
 class FoxgloveBridge(Node):
@@ -91,11 +99,10 @@ class FoxgloveBridge(Node):
             f'(client publishing {"ENABLED" if self.cfg.client_publish else "disabled"})')
         if not policy.is_loopback(self.cfg.address):
             self.get_logger().warning(f'bound to {self.cfg.address}: reachable from the network')
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=QUEUE_DEPTH,
-                         durability=DurabilityPolicy.VOLATILE,
-                         reliability=(ReliabilityPolicy.RELIABLE if self.cfg.reliable
-                                      else ReliabilityPolicy.BEST_EFFORT))
-        self.qos = qos
+        self.qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=QUEUE_DEPTH,
+                              durability=DurabilityPolicy.VOLATILE,
+                              reliability=(ReliabilityPolicy.RELIABLE if self.cfg.reliable
+                                           else ReliabilityPolicy.BEST_EFFORT))
         self.discover()
         self.create_timer(self.cfg.discovery_period_s, self.discover)
 
