@@ -144,10 +144,10 @@ def test_live_values_and_rate_over_websocket(procs, rclpy_context):
         # and every message the client got is one the controller published, with the same values
         common = [m for m in decoded if _key(m) in direct_msgs]
         assert len(common) == len(decoded), (topic, len(common), len(decoded))
-        # the log time is the controller's publish time: just after the step's stamp
-        for (_, log_time, _), m in zip(frames, decoded):
+        # the log time is the controller's publish time: after the step's stamp, before receipt
+        for (recv_ns, log_time, _), m in zip(frames, decoded):
             stamp_ns = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
-            assert 0 <= log_time - stamp_ns < 500_000_000, (log_time, stamp_ns)
+            assert stamp_ns <= log_time <= recv_ns, (stamp_ns, log_time, recv_ns)
         # the rate: from the forwarded log times (the controller's publish times, ns)
         rate = (len(frames) - 1) / ((frames[-1][1] - frames[0][1]) * 1e-9)
         stamp_s = [k[0] + k[1] * 1e-9 for k in sorted(span)]
