@@ -56,6 +56,11 @@ def _same(a, b) -> bool:
     return a == b or (math.isnan(a) and math.isnan(b))
 
 
+def _bridge_subscriptions(node):
+    names = node.get_subscriber_names_and_types_by_node('foxglove_bridge', '/')
+    return [t for t, _ in names if t != '/parameter_events']
+
+
 def _key(msg):
     return (msg.header.stamp.sec, msg.header.stamp.nanosec)
 
@@ -85,7 +90,10 @@ async def _watch(url, direct, procs):
             # the full definition with its dependencies, so no wdm_msgs is needed to decode it
             assert 'MSG: std_msgs/Header' in ch['schema'] and 'MSG: builtin_interfaces/Time' in ch['schema']
         assert client.channels['/wdm/estimates']['schemaName'] == 'wdm_msgs/msg/ParameterEstimates'
+        # nothing watched yet: the bridge has no graph subscription
+        assert _bridge_subscriptions(direct.node) == []
         await client.subscribe_flowing(WATCHED)
+        assert sorted(_bridge_subscriptions(direct.node)) == sorted(WATCHED)
         # a late topic of another kind: /diagnostics published by the test itself
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
         diag_pub = direct.node.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -129,6 +137,11 @@ def test_live_values_and_rate_over_websocket(procs, rclpy_context):
         end = time.monotonic() + 10
         while time.monotonic() < end and not all(last[t] in direct.got[t] for t in WATCHED):
             direct.spin()
+        # the client has gone: the bridge drops its graph subscriptions
+        end = time.monotonic() + 10
+        while time.monotonic() < end and _bridge_subscriptions(direct.node):
+            direct.spin()
+        assert _bridge_subscriptions(direct.node) == []
     finally:
         direct.close()
     for topic in WATCHED:

@@ -1,7 +1,8 @@
 """foxglove_bridge node: the rig's topics on a Foxglove WebSocket server (foxglove-sdk).
 
 Every selected topic (default: /wdm/*, /diagnostics, /clock; new topics are picked up by a
-discovery timer) gets a raw subscription; each message is forwarded unchanged (its CDR bytes)
+discovery timer) is advertised as a channel, and has a raw graph subscription while at least one
+client subscribes to that channel; each message is forwarded unchanged (its CDR bytes)
 on a Foxglove channel with encoding 'cdr', schema encoding 'ros2msg' and the full message
 definition exactly as the bags embed it (wdm_bags.bagfile.message_definition), so Foxglove
 decodes it without wdm_msgs.  A message's log time is its publisher's source timestamp (ns).
@@ -52,6 +53,14 @@ class BridgeListener(ServerListener):
     def __init__(self, node: 'FoxgloveBridge') -> None:
         self.node = node
 
+    def on_subscribe(self, client, channel) -> None:
+        self.node.requests.put(('subscribe', client.id, channel.topic))
+        self.node.wake.trigger()
+
+    def on_unsubscribe(self, client, channel) -> None:   # also on a client's disconnect
+        self.node.requests.put(('unsubscribe', client.id, channel.topic))
+        self.node.wake.trigger()
+
     def on_client_advertise(self, client, channel) -> None:
         self.node.requests.put(('advertise', client.id, channel))
         self.node.wake.trigger()
@@ -80,7 +89,10 @@ class FoxgloveBridge(Node):
         super().__init__('foxglove_bridge')
         self.cfg = policy.make_config(declare_params(self, SPECS))
         self.select = policy.TopicSelection(self.cfg.topics, self.cfg.topic_regex)
-        self.channels = {}
+        self.channels = {}   # topic -> foxglove Channel (advertised once the topic is seen)
+        self.types = {}      # topic -> message class
+        self.subs = {}       # topic -> raw graph subscription, while a client watches the topic
+        self.watchers = {}   # topic -> ids of the clients subscribed to its channel
         self.skipped = set()
         self.client_pubs = {}
         self.requests = queue.SimpleQueue()
@@ -107,7 +119,7 @@ class FoxgloveBridge(Node):
         self.create_timer(self.cfg.discovery_period_s, self.discover)
 
     def discover(self) -> None:
-        """Open a channel and a raw subscription for every newly seen selected topic."""
+        """Advertise a channel for every newly seen selected topic (subscribed while watched)."""
         for topic, types in self.get_topic_names_and_types():
             if topic in self.channels or topic in self.skipped or not self.select(topic):
                 continue
@@ -126,8 +138,19 @@ class FoxgloveBridge(Node):
                               schema=Schema(name=msgtype, encoding=encoding,
                                             data=text.encode()))
             self.channels[topic] = channel
-            self.create_subscription(cls, topic, self._forward(channel), self.qos, raw=True)
+            self.types[topic] = cls
             self.get_logger().info(f'forwarding {topic} [{msgtype}]')
+
+    def watch(self, kind: str, client_id: int, topic: str) -> None:
+        """A graph subscription exists while at least one client subscribes to the topic's channel."""
+        watchers = self.watchers.setdefault(topic, set())
+        (watchers.add if kind == 'subscribe' else watchers.discard)(client_id)
+        sub = self.subs.get(topic)
+        if watchers and sub is None and topic in self.channels:
+            self.subs[topic] = self.create_subscription(
+                self.types[topic], topic, self._forward(self.channels[topic]), self.qos, raw=True)
+        elif not watchers and sub is not None:
+            self.destroy_subscription(self.subs.pop(topic))
 
     @staticmethod
     def _forward(channel: Channel):
@@ -139,12 +162,15 @@ class FoxgloveBridge(Node):
         return on_message
 
     def handle_requests(self) -> None:
-        """Client advertisements, on the executor thread: create or refuse a publisher."""
+        """Client requests, on the executor thread: (un)subscriptions, advertisements (publishers)."""
         while True:
             try:
                 kind, client_id, item = self.requests.get_nowait()
             except queue.Empty:
                 return
+            if kind in ('subscribe', 'unsubscribe'):
+                self.watch(kind, client_id, item)
+                continue
             if kind == 'unadvertise':
                 pub = self.client_pubs.pop((client_id, item), None)
                 if pub is not None:
