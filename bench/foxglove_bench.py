@@ -1,7 +1,7 @@
 """The Foxglove bridge's cost (issue 12): its CPU at 61 Hz with every topic forwarded, and the added
 latency from the controller's publish to a WebSocket client's receipt.
 
-    scripts/bench.sh --foxglove [--duration S] [--no-doc]
+    scripts/bench.sh --foxglove [--duration S] [--no-doc] [--doc-from RESULTS.json]
 
 Starts plant_sim (real time), adaptive_controller (timer) and foxglove_bridge, connects the
 independent protocol client of ros2_ws/src/wdm_foxglove/test/ws_client.py, subscribes to every
@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import datetime as _dt
+import json
 import os
 import re
 import struct
@@ -137,7 +138,9 @@ suite's independent client (`websockets`) subscribed to every channel for {res['
 {rows}
 
 Publish time is the DDS source timestamp of the controller's message, which the bridge forwards as
-the Foxglove log time; receipt is the client's `time.time_ns()` (one host clock).
+the Foxglove log time; receipt is the client's `time.time_ns()` (one host clock).  The bridge holds
+graph subscriptions only while a client watches, so "no client connected" is its idle cost.
+`scripts/bench.sh` without `--foxglove` rewrites this file: run `--foxglove` after it.
 {END}"""
 
 
@@ -154,7 +157,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--duration', type=float, default=60.0, help='measurement window, s (each of two)')
     ap.add_argument('--no-doc', action='store_true', help='do not update docs/benchmarks.md')
+    ap.add_argument('--doc-from', type=Path, help='only rewrite the docs section from this results JSON')
     args = ap.parse_args(argv)
+    if args.doc_from:
+        write_doc(_section(json.loads(args.doc_from.read_text()), args.doc_from.resolve()))
+        return 0
     stamp = _dt.datetime.now(_dt.timezone.utc).strftime('%Y%m%d-%H%M%S')
     work = Path(os.environ.get('TMPDIR', '/tmp')) / f'wdm_foxglove_bench_{stamp}'
     work.mkdir(parents=True)
