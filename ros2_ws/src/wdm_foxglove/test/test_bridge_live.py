@@ -110,7 +110,7 @@ async def _watch(url, direct, procs):
         print(f'tracking after {time.monotonic() - t0:.1f} s')
         for topic in WATCHED:
             client.received[topic] = []
-        t_end = time.monotonic() + 6.0
+        t_end = time.monotonic() + 5.0
         while time.monotonic() < t_end:
             msg = DiagnosticArray(status=[DiagnosticStatus(name='foxglove_test', message='ok')])
             diag_pub.publish(msg)
@@ -146,7 +146,7 @@ def test_live_values_and_rate_over_websocket(procs, rclpy_context):
         direct.close()
     for topic in WATCHED:
         frames = client.received[topic]
-        assert len(frames) > 150, f'{topic}: {len(frames)} messages in 6 s'
+        assert len(frames) > 150, f'{topic}: {len(frames)} messages in 5 s'
         decoded = [client.decode(topic, payload) for _, _, payload in frames]
         direct_msgs = direct.got[topic]
         keys = {_key(m) for m in decoded}

@@ -51,7 +51,7 @@ class Listener:
         self.node.destroy_node()
 
 
-async def _attempt(url, listener, seconds=3.0):
+async def _attempt(url, listener, seconds=2.0):
     """Advertise /foxglove_test/chatter and /wdm/wing_cmd and publish on both for ``seconds``."""
     client = await FoxgloveClient.connect(url)
     client.idle = listener.spin
