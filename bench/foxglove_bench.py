@@ -140,7 +140,7 @@ suite's independent client (`websockets`) subscribed to every channel for {res['
 Publish time is the DDS source timestamp of the controller's message, which the bridge forwards as
 the Foxglove log time; receipt is the client's `time.time_ns()` (one host clock).  The bridge holds
 graph subscriptions only while a client watches, so "no client connected" is its idle cost.
-`scripts/bench.sh` without `--foxglove` rewrites this file: run `--foxglove` after it.
+`scripts/bench.sh` without `--foxglove` regenerates the rest of this file and keeps this section (`bench/report.py` keeps every marked section).
 {END}"""
 
 

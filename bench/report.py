@@ -7,6 +7,7 @@ hand.
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 from typing import Dict, List
@@ -435,7 +436,22 @@ def write_doc(r: Dict, path: Path, json_path: Path) -> None:
     if rt:
         parts += ['## Recording: published against recorded', '', rt]
     parts += [METHOD]
+    parts += kept_sections(path)
     path.write_text('\n'.join(parts) + '\n', encoding='utf-8')
+
+
+_SECTION = re.compile(r'<!-- BEGIN (\S+) -->.*?<!-- END \1 -->', re.S)
+
+
+def kept_sections(path: Path) -> List[str]:
+    """The ``<!-- BEGIN name --> ... <!-- END name -->`` sections of the existing document.
+
+    Other benchmark scripts (bench/foxglove_bench.py and the like) own such a section each
+    and rewrite only it; regenerating the main document keeps them, appended at the end.
+    """
+    if not path.exists():
+        return []
+    return ['\n' + m.group(0) + '\n' for m in _SECTION.finditer(path.read_text(encoding='utf-8'))]
 
 
 def append_other(path: Path, other: Dict, other_json: Path) -> None:

@@ -29,3 +29,20 @@ def test_plain_loop_ticks_on_deadlines():
     s = period_error_stats(plain_loop(20, 0.005), 0.005)
     assert s['n'] == 19 and s['p50_ms'] < 5.0
     json.dumps(s)
+
+
+def test_regenerating_the_document_keeps_other_scripts_sections(tmp_path):
+    """bench/report.py rewrites docs/benchmarks.md; the marked sections of other benchmark
+    scripts (e.g. bench/foxglove_bench.py's) survive it, with their text unchanged."""
+    sys.path.insert(0, str(ROOT / 'bench'))
+    from report import write_doc
+    results = json.loads((ROOT / 'bench' / 'results' / 'latest_quick.json').read_text())
+    doc = tmp_path / 'benchmarks.md'
+    section = '<!-- BEGIN other -->\n## Other\n\nmeasured 1.23 ms\n<!-- END other -->'
+    doc.write_text('# old\n\nstale text\n\n' + section + '\n', encoding='utf-8')
+    write_doc(results, doc, ROOT / 'bench' / 'results' / 'latest_quick.json')
+    text = doc.read_text(encoding='utf-8')
+    assert 'stale text' not in text
+    assert text.count(section) == 1
+    write_doc(results, doc, ROOT / 'bench' / 'results' / 'latest_quick.json')
+    assert doc.read_text(encoding='utf-8').count(section) == 1

@@ -11,13 +11,15 @@ from typing import Dict, List, Optional
 from . import bagfile as bf
 
 # The rig's topics and their types.  These are subscribed at start-up, before discovery, with
-# the rig QoS (wdm_ros.topics.rig_qos: all are RELIABLE + VOLATILE), so a fast (lockstep) run is
-# recorded from its first message; the bag's QoS record comes from the real publishers' offers.
+# the rig QoS (wdm_ros.topics.rig_qos: RELIABLE + VOLATILE, which also matches the latched
+# /wdm/estimates_array publisher), so a fast (lockstep) run is recorded from its first message;
+# the bag's QoS record comes from the real publishers' offers.
 RIG_TYPES = {
     '/wdm/encoder': 'wdm_msgs/msg/EncoderReading',
     '/wdm/wing_cmd': 'wdm_msgs/msg/WingCommand',
     '/wdm/wing_angle': 'wdm_msgs/msg/WingAngle',
     '/wdm/estimates': 'wdm_msgs/msg/ParameterEstimates',
+    '/wdm/estimates_array': 'std_msgs/msg/Float64MultiArray',
     '/wdm/controller_state': 'wdm_msgs/msg/ControllerState',
     '/clock': 'rosgraph_msgs/msg/Clock',
 }
