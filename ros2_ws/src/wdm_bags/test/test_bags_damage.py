@@ -35,6 +35,7 @@ def _synthetic(path: Path, close: bool = True, nan_every: int = 0):
     (bag dir, messages per topic)."""
     from wdm_bags.synthetic import SyntheticBag
     bag = SyntheticBag(path, custom_data={'wdm.experiment': 'damage'})
+    bag.writer.flush_period_s = 1e9     # chunks only where flushed below, whatever the load
     k = 0
     for c in range(N_CHUNKS):
         for i in range(PER_CHUNK):

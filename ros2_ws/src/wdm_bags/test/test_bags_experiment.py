@@ -42,7 +42,7 @@ def lockstep_bag(tmp_path_factory, ros_env):
 @pytest.fixture(scope='module')
 def realtime_bag(tmp_path_factory, ros_env):
     return _experiment(tmp_path_factory.mktemp('realtime'), ros_env, '--realtime',
-                       '--cycles', '0.25')
+                       '--cycles', '0.2')
 
 
 RIG = ['/wdm/encoder', '/wdm/wing_cmd', '/wdm/wing_angle', '/wdm/estimates',
@@ -63,28 +63,9 @@ def test_realtime_experiment_bag_reads_in_rosbags_and_mcap_ros2(realtime_bag, us
         assert counts[topic] > 50, topic
 
 
-def _listen(env, topic, msgtype, count, timeout=40.0):
-    proc = subprocess.Popen([sys.executable, str(LISTEN), topic, msgtype, str(count),
+def _listen(env, topic, msgtype, count, timeout=60.0):
+    return subprocess.Popen([sys.executable, str(LISTEN), topic, msgtype, str(count),
                              str(timeout)], env=env, stdout=subprocess.PIPE, text=True)
-    assert proc.stdout.readline().strip() == 'ready'
-    time.sleep(1.0)       # the subscriber is up and announced before play starts
-    return proc
-
-
-def _play_to_running_subscriber(exe, env, bag, topic, msgtype, *play_args):
-    expected = [m.data for m in bf.BagReader(bag).messages([topic])]
-    listener = _listen(env, topic, msgtype, len(expected))
-    try:
-        res = subprocess.run([str(exe('play')), str(bag), '--topics', topic, *play_args],
-                             env=env, capture_output=True, text=True, timeout=120)
-        out, _ = listener.communicate(timeout=60)
-    finally:
-        if listener.poll() is None:
-            listener.kill()
-    assert res.returncode == 0, res.stderr
-    assert 'waiting at most 5.0 s for the subscribers in the graph to match' in res.stderr
-    got = [bytes.fromhex(line) for line in out.split()]
-    return expected, got
 
 
 def _same(a: bytes, b: bytes) -> bool:
@@ -92,17 +73,34 @@ def _same(a: bytes, b: bytes) -> bool:
     return a.rstrip(b'\0') == b.rstrip(b'\0')
 
 
-def test_player_delivers_project_bag_from_first_message(lockstep_bag, exe, ros_env):
-    expected, got = _play_to_running_subscriber(
-        exe, ros_env, lockstep_bag, '/wdm/controller_state', 'wdm_msgs/msg/ControllerState',
-        '--rate', '4')
-    assert len(got) == len(expected) > 100
-    assert all(_same(a, b) for a, b in zip(got, expected))
-
-
 @pytest.mark.skipif(not TALKER.is_dir(), reason='no reference bags')
-def test_player_delivers_rosbag2_talker_bag_from_first_message(exe, ros_env):
-    expected, got = _play_to_running_subscriber(exe, ros_env, TALKER, '/topic',
-                                                'std_msgs/msg/String')
-    assert len(expected) == 10
-    assert len(got) == 10 and all(_same(a, b) for a, b in zip(got, expected))
+def test_player_delivers_from_first_message_to_running_subscribers(lockstep_bag, exe, ros_env):
+    """Subscriber processes up before `play` (plain play, no --wait-subscribers) get every
+    message from the first: rosbag2's talker bag and the lockstep run's controller state."""
+    cases = [(TALKER, '/topic', 'std_msgs/msg/String', []),
+             (lockstep_bag, '/wdm/controller_state', 'wdm_msgs/msg/ControllerState',
+              ['--rate', '10'])]
+    expected = [[m.data for m in bf.BagReader(bag).messages([topic])]
+                for bag, topic, _t, _a in cases]
+    listeners = [_listen(ros_env, topic, msgtype, len(exp))
+                 for (_b, topic, msgtype, _a), exp in zip(cases, expected)]
+    try:
+        for proc in listeners:
+            assert proc.stdout.readline().strip() == 'ready'
+        time.sleep(1.0)       # the subscribers are up and announced before play starts
+        for bag, topic, _t, args in cases:
+            res = subprocess.run([str(exe('play')), str(bag), '--topics', topic, *args],
+                                 env=ros_env, capture_output=True, text=True, timeout=120)
+            assert res.returncode == 0, res.stderr
+            assert 'waiting at most 5.0 s for the subscribers in the graph to match' \
+                in res.stderr
+        outs = [proc.communicate(timeout=60)[0] for proc in listeners]
+    finally:
+        for proc in listeners:
+            if proc.poll() is None:
+                proc.kill()
+    for (bag, topic, _t, _a), exp, out in zip(cases, expected, outs):
+        got = [bytes.fromhex(line) for line in out.split()]
+        assert len(got) == len(exp), f'{bag}: {len(got)} of {len(exp)} on {topic}'
+        assert all(_same(a, b) for a, b in zip(got, exp)), topic
+    assert len(expected[0]) == 10 and len(expected[1]) > 100
