@@ -36,3 +36,14 @@ adaptive_controller:
     estimates_file: ''          # warm start file (loaded at start if it exists); default save path
     safe_phi_deg: 0.0           # held while the encoder is stale (timer trigger)
     stale_periods: 3.0
+    adaptation_law: gradient    # gradient (the paper's) | prediction_error (RLS, wdm_core/adaptation.py)
+    pe_filter_lambda: 5.0       # rad/s, filter lambda^2/(s+lambda)^2 on both sides of the plant equation
+    pe_forgetting: 0.03         # 1/s, forgetting rate while tr(P) < pe_trace_max
+    pe_trace_max: 50.0          # covariance trace bound
+    pe_p0: 10.0                 # P0 = pe_p0 I
+    pe_noise: 1.0               # (N m)^2, sample weight
+    pe_inertia_ratio_min: 0.5   # projection of Lambda
+    pe_inertia_ratio_max: 2.0
+    pe_beta_min: [-10.0, -30.0, -30.0, -60.0]   # N m, box of beta
+    pe_beta_max: [10.0, 30.0, 30.0, 60.0]
+    pe_rms_time_s: 5.0          # s, running RMS of the prediction error

@@ -32,7 +32,8 @@ import math
 from dataclasses import dataclass, replace
 from typing import Any, Optional
 
-from wdm_core import model
+import numpy as np
+from wdm_core import adaptation, model
 from wdm_core.errors import ConfigError
 from wdm_core.estimator import DEFAULT_CUTOFF_HZ, DEFAULT_PERIOD, Estimator
 from wdm_core.params import PlantParams
@@ -123,6 +124,8 @@ class ControllerConfig:
     inertia_ratio_min: float = 0.3
     inertia_ratio_max: float = 3.0
     beta_bound: float = 5.0                # N*m, |beta_i| <= beta_bound when projection is on
+    adaptation_law: str = 'gradient'       # 'gradient' (the paper's, above) | 'prediction_error' (wdm_core.adaptation)
+    pe: Optional[adaptation.PredictionErrorSettings] = None   # settings of 'prediction_error'
 
     def validate(self) -> None:
         """Raise ConfigError naming the first invalid field (including the SPR condition)."""
@@ -157,6 +160,11 @@ class ControllerConfig:
             raise ConfigError('inertia_ratio_min', 'need 0 < inertia_ratio_min < inertia_ratio_max')
         if self.beta_bound <= 0.0:
             raise ConfigError('beta_bound', f'must be > 0 N*m, got {self.beta_bound}')
+        adaptation.check_law(self.adaptation_law)
+        if self.adaptation_law == 'prediction_error':
+            if self.pe is None:
+                raise ConfigError('adaptation_law', "'prediction_error' needs its pe_* settings")
+            self.pe.validate()
         kp, kd = self.kp, self.kd
         if self.pd_form == 'literal':
             # Error dynamics J s^2 + kd s + kp: the SPR test applies to kd/J, kp/J.
@@ -240,12 +248,27 @@ class AdaptiveController:
         self.adapting = config.adapt
         self.beta: list[float] = list(config.beta0)
         self.inertia_ratio = config.inertia_ratio0
+        self.law: Optional[adaptation.PredictionErrorLaw] = None
+        self._last_t = math.nan
+        if config.adaptation_law == 'prediction_error':
+            self.law = adaptation.PredictionErrorLaw(config.pe, [self.beta], [self.inertia_ratio], self.j_nom)
+            self._sync_from_law()
 
     # -- estimates
     def reset_estimates(self) -> None:
         """Back to the configured initial estimates (beta0, inertia_ratio0)."""
         self.beta = list(self.config.beta0)
         self.inertia_ratio = self.config.inertia_ratio0
+        self._reset_law()
+
+    def _reset_law(self) -> None:
+        if self.law is not None:
+            self.law.reset([self.beta], [self.inertia_ratio])
+            self._sync_from_law()
+
+    def _sync_from_law(self) -> None:
+        self.beta = [float(b) for b in self.law.beta[0]]
+        self.inertia_ratio = float(self.law.inertia_ratio[0])
 
     def estimates(self) -> dict[str, Any]:
         """Current estimates: beta (N*m, list of 4), inertia_ratio, inertia (kg*m^2), j_nom (kg*m^2)."""
@@ -263,6 +286,7 @@ class AdaptiveController:
             raise ConfigError(source, f'beta must be 4 finite numbers and inertia_ratio > 0, got {beta}, {ratio}')
         self.beta = beta
         self.inertia_ratio = ratio
+        self._reset_law()
 
     # -- the step
     def step(self, t: float, theta: float, new_sample: bool = True) -> StepResult:
@@ -291,12 +315,27 @@ class AdaptiveController:
         saturated = phi != phi_cmd
         in_deadband = abs(e) < cfg.deadband
         update = self.adapting and not in_deadband and not (saturated and cfg.saturation_policy == 'skip')
-        if update:
+        if self.law is not None:
+            update = self._law_step(t, theta, theta_dot, phi * m_a2, f)
+        elif update:
             self._update(f, e1, theta_ddot if cfg.inertia_regressor == 'measured' else theta_d_ddot, inertia)
         return StepResult(t, theta, theta_dot, theta_ddot, theta_d, theta_d_dot, theta_d_ddot, e, e_dot, e1,
                           xi, phi_cmd, phi, saturated, m_a2, tuple(self.beta), self.inertia_ratio,
                           self.inertia_ratio * self.j_nom, self.adapting, in_deadband, update,
                           self.trajectory.cycle(t))
+
+    def _law_step(self, t: float, theta: float, theta_dot: float, xi_applied: float,
+                  f: tuple[float, ...]) -> bool:
+        """Step of a law from wdm_core.adaptation (xi_applied: M_a2 times the clipped phi, N*m); True if it updated."""
+        if not (t - self._last_t <= 1.5 * self.config.period):
+            self.law.restart_filter()     # first step, or a gap in the samples: no stale filter history
+        self._last_t = t
+        m_a1k, _ = model.known_aero_moment_split(theta, theta_dot, self.known)
+        known = m_a1k + model.gravity_moment(theta, self.known)
+        started = self.law.started
+        self.law.step(np.array([theta]), np.array([known]), np.array([xi_applied]), np.array([f]), self.adapting)
+        self._sync_from_law()
+        return bool(self.adapting and started)
 
     def _update(self, f: tuple[float, ...], e1: float, theta_ddot: float, inertia: float) -> None:
         """Forward-Euler step of the update laws (see the module docstring)."""
@@ -358,6 +397,7 @@ PARAM_DEFAULTS: dict[str, Any] = {
     'estimates_file': '',
     'safe_phi_deg': 0.0,
     'stale_periods': 3.0,
+    **adaptation.PARAM_DEFAULTS,
 }
 
 
@@ -413,6 +453,8 @@ def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
         gain_weights = tuple(float(w) for w in v['gain_weights'])
     except (TypeError, ValueError):
         raise ConfigError('gain_weights', f"must be {N_BETA} numbers, got {v['gain_weights']!r}") from None
+    law = adaptation.check_law(v['adaptation_law'])
+    pe = adaptation.settings_from_params(v, 1.0 / float(v['rate_hz']))
     try:
         config = ControllerConfig(
             kp=float(v['kp']), kd=float(v['kd']), ke=float(v['ke']), g1=float(v['g1']), g2=float(v['g2']),
@@ -424,7 +466,7 @@ def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
             adapt=bool(v['adapt']), beta0=beta0, gain_weights=gain_weights,  # type: ignore[arg-type]
             inertia_ratio0=float(v['inertia_ratio0']), projection=bool(v['projection']),
             inertia_ratio_min=float(v['inertia_ratio_min']), inertia_ratio_max=float(v['inertia_ratio_max']),
-            beta_bound=float(v['beta_bound']))
+            beta_bound=float(v['beta_bound']), adaptation_law=law, pe=pe)
     except (TypeError, ValueError) as exc:
         raise ConfigError('parameters', f'a value has the wrong type: {exc}') from None
     try:
