@@ -216,7 +216,9 @@ def write_csv(path: str, rows: Iterable[dict[str, float]]) -> None:
 def summary_dict(result: BatchResult) -> dict[str, Any]:
     """JSON-ready summary: cycles (deg), steady state, final estimates."""
     steady, t_ss = result.steady_state()
+    tail = [c.rms_true_deg for c in result.cycles if c.rms_true_deg == c.rms_true_deg][-2:]
     return {'steps': result.steps, 'steady_rms_deg': steady, 'time_to_steady_s': t_ss,
+            'steady_rms_true_deg': sum(tail) / len(tail) if tail else math.nan,
             'estimates': result.estimates,
             'cycles': [{'cycle': c.cycle, 't_end': c.t_end, 'rms_deg': c.rms_deg, 'max_deg': c.max_deg,
                         'rms_true_deg': c.rms_true_deg, 'saturated_steps': c.saturated, 'updates': c.updates,
@@ -232,7 +234,10 @@ def format_summary(name: str, result: BatchResult) -> str:
                      f'{c.saturated:4d} {c.updates:8d} {c.inertia_ratio:14.3f}  '
                      + ' '.join(f'{b:+.3f}' for b in c.beta))
     steady, t_ss = result.steady_state()
-    lines.append(f' steady-state rms {steady:.3f} deg, reached at {t_ss:.1f} s; estimates {result.estimates}')
+    tail = [c.rms_true_deg for c in result.cycles if c.rms_true_deg == c.rms_true_deg][-2:]
+    true = sum(tail) / len(tail) if tail else math.nan
+    lines.append(f' steady-state rms {steady:.3f} deg (true angle {true:.3f} deg), reached at {t_ss:.1f} s; '
+                 f'estimates {result.estimates}')
     return '\n'.join(lines)
 
 

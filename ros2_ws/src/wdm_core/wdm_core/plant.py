@@ -31,10 +31,42 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from wdm_core.encoder import angle_to_counts, counts_to_angle
+import numpy as np
+
+from wdm_core.encoder import angle_to_counts, count_size, counts_to_angle
 from wdm_core.errors import ConfigError
 from wdm_core.model import PlantModel, equilibrium_phi, pitch_acceleration
 from wdm_core.servo import Servo, ServoParams
+
+
+@dataclass(frozen=True)
+class Realism:
+    """Plant realism for testing, all off by default; deterministic under ``seed``.
+
+    turbulence_rms (N*m, >= 0): RMS of a turbulence torque added to Eq. (1), a first-order
+    Gauss-Markov (Ornstein-Uhlenbeck) process with corner frequency turbulence_bandwidth_hz (Hz, > 0):
+    d' = -w_b d + noise, stepped exactly once per RK4 sub-step (held over the sub-step),
+    d_(j+1) = a d_j + rms sqrt(1 - a^2) n_j, a = exp(-w_b h), so its RMS and spectrum do not depend
+    on the sub-step h.  encoder_jitter_counts (counts, >= 0): standard deviation of a Gaussian
+    jitter added to the angle before quantization, drawn once per sample time.  seed (int >= 0).
+    """
+
+    turbulence_rms: float = 0.0
+    turbulence_bandwidth_hz: float = 1.0
+    encoder_jitter_counts: float = 0.0
+    seed: int = 0
+
+    def validate(self) -> 'Realism':
+        """Raise ConfigError naming the plant_sim parameter of the first bad field; return self."""
+        for name in ('turbulence_rms', 'turbulence_bandwidth_hz', 'encoder_jitter_counts'):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+                raise ConfigError(name, f'must be a finite number >= 0, got {value!r}')
+        if self.turbulence_bandwidth_hz <= 0.0:
+            raise ConfigError('turbulence_bandwidth_hz', f'must be > 0 Hz, got {self.turbulence_bandwidth_hz!r}')
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError('noise_seed', f'must be an integer >= 0, got {self.seed!r}')
+        return self
 
 
 @dataclass(frozen=True)
@@ -69,8 +101,9 @@ class Plant:
     def __init__(self, plant_model: PlantModel, servo_params: ServoParams,
                  counts_per_rev: int = 2048, theta0: float = 0.0,
                  integration_rate_hz: float = 1000.0, theta_dot0: float = 0.0,
-                 phi0: float | None = None, t0: float = 0.0) -> None:
+                 phi0: float | None = None, t0: float = 0.0, realism: Realism = Realism()) -> None:
         plant_model.p.validate()
+        self.realism = realism.validate()
         plant_model.test_model.validate()
         for name, value in (('theta0', theta0), ('theta_dot0', theta_dot0), ('t0', t0),
                             ('integration_rate_hz', integration_rate_hz)):
@@ -94,9 +127,19 @@ class Plant:
         self.theta = float(theta0)
         self.theta_dot = float(theta_dot0)
         self.last_command = self.servo.phi
+        turb_seq, jitter_seq = np.random.SeedSequence(realism.seed).spawn(2)
+        self._turb_rng = np.random.default_rng(turb_seq)
+        self._jitter_rng = np.random.default_rng(jitter_seq)
+        self.turbulence = (realism.turbulence_rms * float(self._turb_rng.standard_normal())
+                           if realism.turbulence_rms > 0.0 else 0.0)      # N*m, stationary start
+        self._jitter = (math.nan, 0.0)           # (sample time, jitter in rad)
+        self._inv_j = 1.0 / (plant_model.p.inertia + plant_model.test_model.added_inertia)
 
     def _accel(self, theta: float, theta_dot: float, phi: float) -> float:
-        return pitch_acceleration(theta, theta_dot, phi, self.model.p, self.model.test_model)
+        acc = pitch_acceleration(theta, theta_dot, phi, self.model.p, self.model.test_model)
+        if self.turbulence != 0.0:
+            acc += self.turbulence * self._inv_j
+        return acc
 
     def _rk4(self, phi_cmd: float, h: float) -> None:
         """One RK4 step of [theta, theta_dot, phi] (Eq. (2) and the servo) over h (s)."""
@@ -125,13 +168,24 @@ class Plant:
             return
         n = max(1, math.ceil(span * self.integration_rate_hz - 1e-9))
         h = span / n
+        rms = self.realism.turbulence_rms
+        a = math.exp(-2.0 * math.pi * self.realism.turbulence_bandwidth_hz * h) if rms > 0.0 else 0.0
         for _ in range(n):
             self._rk4(phi_cmd, h)
+            if rms > 0.0:
+                self.turbulence = a * self.turbulence + rms * math.sqrt(1.0 - a * a) * float(
+                    self._turb_rng.standard_normal())
         self.t = float(t_end)
 
     def sample(self) -> PlantSample:
         """The rig's outputs now: encoder counts and angle (offset applied, quantized), phi, true state."""
-        counts = angle_to_counts(self.theta + self.model.p.angle_offset, self.counts_per_rev)
+        jitter = 0.0
+        if self.realism.encoder_jitter_counts > 0.0:
+            if self._jitter[0] != self.t:      # one draw per sample time: a re-sent sample is the same sample
+                self._jitter = (self.t, self.realism.encoder_jitter_counts * count_size(self.counts_per_rev)
+                                * float(self._jitter_rng.standard_normal()))
+            jitter = self._jitter[1]
+        counts = angle_to_counts(self.theta + self.model.p.angle_offset + jitter, self.counts_per_rev)
         return PlantSample(t=self.t, counts=counts,
                            theta_measured=counts_to_angle(counts, self.counts_per_rev),
                            phi_measured=self.servo.phi, theta_true=self.theta,

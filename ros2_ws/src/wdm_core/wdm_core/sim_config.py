@@ -16,10 +16,14 @@ from wdm_core.encoder import count_size
 from wdm_core.errors import ConfigError
 from wdm_core.model import PlantModel, equilibrium_phi
 from wdm_core.params import load_plant_params, load_test_model
-from wdm_core.plant import Plant
+from wdm_core.plant import Plant, Realism
 from wdm_core.servo import ServoParams
 
 DEFAULT_STEP_PERIOD = 1.0 / 61.03  # s, the paper's T = 0.0164 s (61.03 Hz)
+
+#: Plant realism parameters (plant_sim names), off by default (wdm_core.plant.Realism).
+REALISM_DEFAULTS = {'turbulence_rms': 0.0, 'turbulence_bandwidth_hz': 1.0, 'encoder_jitter_counts': 0.0,
+                    'noise_seed': 0}
 
 
 @dataclass(frozen=True)
@@ -41,6 +45,7 @@ class PlantSimConfig:
     lockstep: bool
     step_period: float
     max_sim_time: float
+    realism: Realism = Realism()
 
 
 def _num(values: Mapping[str, Any], name: str) -> float:
@@ -59,7 +64,8 @@ def plant_sim_config(values: Mapping[str, Any]) -> PlantSimConfig:
     stall_enabled (these replace the file's values), servo_rate_limit_deg_s,
     servo_min_deg, servo_max_deg, servo_time_constant_s, counts_per_rev,
     publish_rate_hz, integration_rate_hz, theta0_deg, lockstep, step_period_s,
-    max_sim_time_s.
+    max_sim_time_s; optional (REALISM_DEFAULTS): turbulence_rms (N*m), turbulence_bandwidth_hz (Hz),
+    encoder_jitter_counts (counts), noise_seed.
     """
     try:
         p = load_plant_params(str(values['plant_params']))
@@ -122,16 +128,19 @@ def plant_sim_config(values: Mapping[str, Any]) -> PlantSimConfig:
     max_sim_time = _num(values, 'max_sim_time_s')
     if max_sim_time < 0.0:
         raise ConfigError('max_sim_time_s', 'must be >= 0 s (0 = unlimited)')
+    r = {**REALISM_DEFAULTS, **{k: values[k] for k in REALISM_DEFAULTS if k in values}}
+    realism = Realism(turbulence_rms=r['turbulence_rms'], turbulence_bandwidth_hz=r['turbulence_bandwidth_hz'],
+                      encoder_jitter_counts=r['encoder_jitter_counts'], seed=r['noise_seed']).validate()
     return PlantSimConfig(plant_model=PlantModel(p, test_model), servo=servo, counts_per_rev=int(cpr),
                           publish_rate_hz=publish_rate, integration_rate_hz=integration_rate,
                           theta0=theta0, lockstep=values['lockstep'], step_period=step_period,
-                          max_sim_time=max_sim_time)
+                          max_sim_time=max_sim_time, realism=realism)
 
 
 def build_plant(cfg: PlantSimConfig) -> Plant:
     """The Plant for cfg: at rest at theta0 with the servo at the trim incidence (clipped to its travel)."""
     return Plant(cfg.plant_model, cfg.servo, counts_per_rev=cfg.counts_per_rev, theta0=cfg.theta0,
-                 integration_rate_hz=cfg.integration_rate_hz)
+                 integration_rate_hz=cfg.integration_rate_hz, realism=cfg.realism)
 
 
 def trim_summary(cfg: PlantSimConfig) -> str:

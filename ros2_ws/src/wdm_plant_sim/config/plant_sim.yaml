@@ -23,3 +23,7 @@ plant_sim:
     step_period_s: 0.016385384237260364   # lockstep period, 1/61.03 s
     max_sim_time_s: 0.0           # 0 = unlimited; else exit 0 when reached
     wait_for_subscribers: 0       # lockstep: first step only once /wdm/encoder has this many subscribers
+    turbulence_rms: 0.0           # N m, turbulence torque RMS (0 = off; wdm_core.plant.Realism)
+    turbulence_bandwidth_hz: 1.0  # Hz, its first-order corner frequency
+    encoder_jitter_counts: 0.0    # counts, Gaussian jitter before quantization (0 = off)
+    noise_seed: 0                 # same seed, same turbulence and jitter

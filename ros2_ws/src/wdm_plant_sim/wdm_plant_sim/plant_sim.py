@@ -18,8 +18,8 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
 
-from wdm_core.sim_config import (DEFAULT_STEP_PERIOD, build_plant, plant_sim_config,
-                                 trim_summary)
+from wdm_core.sim_config import (DEFAULT_STEP_PERIOD, REALISM_DEFAULTS, build_plant,
+                                 plant_sim_config, trim_summary)
 from wdm_ros.params import ParamSpec, declare_params
 from wdm_ros.run import run_node
 from wdm_ros.time import ns_to_stamp, stamp_to_ns, to_stamp
@@ -53,6 +53,14 @@ SPECS = [
     ParamSpec('wait_for_subscribers', 0, 'lockstep: do not step past the first sample until /wdm/encoder '
               'has this many matched subscribers (controller + recorders), so no recording misses a step',
               0, 100),
+    ParamSpec('turbulence_rms', REALISM_DEFAULTS['turbulence_rms'], 'turbulence torque RMS, N m '
+              '(first-order Gauss-Markov; 0 = off)', 0.0, 100.0),
+    ParamSpec('turbulence_bandwidth_hz', REALISM_DEFAULTS['turbulence_bandwidth_hz'],
+              'turbulence torque corner frequency, Hz', 1e-3, 1000.0),
+    ParamSpec('encoder_jitter_counts', REALISM_DEFAULTS['encoder_jitter_counts'], 'Gaussian encoder jitter '
+              '(standard deviation) added before quantization, counts (0 = off)', 0.0, 1000.0),
+    ParamSpec('noise_seed', REALISM_DEFAULTS['noise_seed'], 'seed of the turbulence and jitter draws '
+              '(same seed, same run)', 0, 2**31 - 1),
 ]
 
 
