@@ -38,7 +38,29 @@ from wdm_core.sim_config import build_plant, plant_sim_config
 
 #: Experiments of issue 3 (files ``<name>.yaml`` in wdm_controller's config/).
 EXPERIMENTS = ('delta_nonadaptive', 'delta_adaptive', 'delta_high_rate', 'delta_large_high_rate',
-               'f18_no_inertia', 'f18_adaptive')
+               'f18_no_inertia', 'f18_adaptive',
+               # issue 11: the same maneuvers and test models with the best law and options found (docs/controller.md)
+               'delta_beyond', 'delta_high_rate_beyond', 'delta_large_high_rate_beyond', 'f18_beyond')
+
+
+def steady_state(rms_deg: Sequence[float], t_end: Sequence[float], tol_deg: float = 0.05,
+                 rel: float = 0.15) -> tuple[float, float]:
+    """(steady-state RMS (deg): mean of the last two full cycles, time to steady state (s)).
+
+    rms_deg: per-cycle RMS (deg, NaN = not a full cycle), t_end: each cycle's end time (s).
+    Time to steady state: the start of the first cycle from which every cycle's RMS stays within
+    rel*steady + tol_deg of the steady value (0.0 when the first cycle already is).
+    """
+    full = [(r, t) for r, t in zip(rms_deg, t_end) if r == r]
+    if not full:
+        return math.nan, math.nan
+    tail = full[-2:]
+    steady = sum(r for r, _ in tail) / len(tail)
+    bound = steady * (1.0 + rel) + tol_deg
+    start = len(full) - 1
+    while start > 0 and full[start - 1][0] <= bound:
+        start -= 1
+    return steady, (full[start - 1][1] if start > 0 else 0.0)
 
 
 @dataclass
@@ -71,17 +93,7 @@ class BatchResult:
         Time to steady state: the start of the first cycle from which every cycle's RMS stays within
         rel*steady + tol_deg of the steady value (0.0 when the first cycle already is).
         """
-        full = [c for c in self.cycles if c.rms_deg == c.rms_deg]
-        if not full:
-            return math.nan, math.nan
-        tail = full[-2:]
-        steady = sum(c.rms_deg for c in tail) / len(tail)
-        bound = steady * (1.0 + rel) + tol_deg
-        start = len(full) - 1
-        while start > 0 and full[start - 1].rms_deg <= bound:
-            start -= 1
-        t_start = full[start - 1].t_end if start > 0 else 0.0
-        return steady, t_start
+        return steady_state([c.rms_deg for c in self.cycles], [c.t_end for c in self.cycles], tol_deg, rel)
 
 
 def merged_params(files: Sequence[str], node: str, overrides: Optional[dict[str, Any]] = None) -> dict[str, Any]:
@@ -340,8 +352,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument('--out', help='directory for steps.csv, summary.json, estimates.yaml')
     ap.add_argument('--summarize', metavar='DIR', help='only summarize a recorded run (state_recorder CSVs)')
     ap.add_argument('--markdown', action='store_true', help='print the per-cycle table as Markdown')
+    from wdm_core import robustness
+    robustness.add_arguments(ap)
     args = ap.parse_args(argv)
     try:
+        if args.robustness:
+            return robustness.main_matrix(args, _parse_sets(args.set))
         if args.summarize:
             rec = summarize_recording(args.summarize)
             print((format_markdown if args.markdown else format_summary)(args.summarize, rec))

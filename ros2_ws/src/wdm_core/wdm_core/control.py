@@ -33,7 +33,7 @@ from dataclasses import dataclass, replace
 from typing import Any, Optional
 
 import numpy as np
-from wdm_core import adaptation, model
+from wdm_core import adaptation, model, servo_comp
 from wdm_core.errors import ConfigError
 from wdm_core.estimator import DEFAULT_CUTOFF_HZ, DEFAULT_PERIOD, Estimator
 from wdm_core.params import PlantParams
@@ -126,6 +126,9 @@ class ControllerConfig:
     beta_bound: float = 5.0                # N*m, |beta_i| <= beta_bound when projection is on
     adaptation_law: str = 'gradient'       # 'gradient' (the paper's, above) | 'prediction_error' (wdm_core.adaptation)
     pe: Optional[adaptation.PredictionErrorSettings] = None   # settings of 'prediction_error'
+    servo_compensation: bool = False       # wdm_core.servo_comp: command for where the servo will be
+    comp_servo_time_constant: float = 0.02             # s, the servo model of the compensation
+    comp_servo_rate: float = math.radians(400.0)       # rad/s
 
     def validate(self) -> None:
         """Raise ConfigError naming the first invalid field (including the SPR condition)."""
@@ -161,6 +164,10 @@ class ControllerConfig:
         if self.beta_bound <= 0.0:
             raise ConfigError('beta_bound', f'must be > 0 N*m, got {self.beta_bound}')
         adaptation.check_law(self.adaptation_law)
+        if not (math.isfinite(self.comp_servo_time_constant) and self.comp_servo_time_constant > 0.0):
+            raise ConfigError('comp_servo_time_constant_s', f'must be > 0 s, got {self.comp_servo_time_constant!r}')
+        if not (math.isfinite(self.comp_servo_rate) and self.comp_servo_rate > 0.0):
+            raise ConfigError('comp_servo_rate_deg_s', f'must be > 0 deg/s, got {self.comp_servo_rate!r}')
         if self.adaptation_law == 'prediction_error':
             if self.pe is None:
                 raise ConfigError('adaptation_law', "'prediction_error' needs its pe_* settings")
@@ -249,6 +256,11 @@ class AdaptiveController:
         self.beta: list[float] = list(config.beta0)
         self.inertia_ratio = config.inertia_ratio0
         self.law: Optional[adaptation.PredictionErrorLaw] = None
+        self.servo_model: Optional[servo_comp.ServoModel] = None
+        self._servo_model_set = False
+        if config.servo_compensation:
+            self.servo_model = servo_comp.ServoModel([config.comp_servo_time_constant], [config.comp_servo_rate],
+                                                     [config.phi_min], [config.phi_max], config.period)
         self._last_t = math.nan
         if config.adaptation_law == 'prediction_error':
             self.law = adaptation.PredictionErrorLaw(config.pe, [self.beta], [self.inertia_ratio], self.j_nom)
@@ -311,12 +323,18 @@ class AdaptiveController:
             phi_cmd = xi / m_a2
         else:   # no authority: push towards the requested moment's side
             phi_cmd = math.copysign(math.inf, xi * m_a2) if xi != 0.0 else 0.0
+        if self.servo_model is not None:
+            if not self._servo_model_set:   # the rig starts at rest: the servo is where the first command puts it
+                self.servo_model.reset([min(max(phi_cmd if math.isfinite(phi_cmd) else 0.0, cfg.phi_min), cfg.phi_max)])
+                self._servo_model_set = True
+            phi_cmd = float(self.servo_model.command([phi_cmd])[0])
         phi = min(max(phi_cmd, cfg.phi_min), cfg.phi_max)
         saturated = phi != phi_cmd
+        applied = phi if self.servo_model is None else float(self.servo_model.advance([phi])[0])
         in_deadband = abs(e) < cfg.deadband
         update = self.adapting and not in_deadband and not (saturated and cfg.saturation_policy == 'skip')
         if self.law is not None:
-            update = self._law_step(t, theta, theta_dot, phi * m_a2, f)
+            update = self._law_step(t, theta, theta_dot, applied * m_a2, f)
         elif update:
             self._update(f, e1, theta_ddot if cfg.inertia_regressor == 'measured' else theta_d_ddot, inertia)
         return StepResult(t, theta, theta_dot, theta_ddot, theta_d, theta_d_dot, theta_d_ddot, e, e_dot, e1,
@@ -398,6 +416,7 @@ PARAM_DEFAULTS: dict[str, Any] = {
     'safe_phi_deg': 0.0,
     'stale_periods': 3.0,
     **adaptation.PARAM_DEFAULTS,
+    **servo_comp.PARAM_DEFAULTS,
 }
 
 
@@ -466,7 +485,10 @@ def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
             adapt=bool(v['adapt']), beta0=beta0, gain_weights=gain_weights,  # type: ignore[arg-type]
             inertia_ratio0=float(v['inertia_ratio0']), projection=bool(v['projection']),
             inertia_ratio_min=float(v['inertia_ratio_min']), inertia_ratio_max=float(v['inertia_ratio_max']),
-            beta_bound=float(v['beta_bound']), adaptation_law=law, pe=pe)
+            beta_bound=float(v['beta_bound']), adaptation_law=law, pe=pe,
+            servo_compensation=bool(v['servo_compensation']),
+            comp_servo_time_constant=float(v['comp_servo_time_constant_s']),
+            comp_servo_rate=math.radians(float(v['comp_servo_rate_deg_s'])))
     except (TypeError, ValueError) as exc:
         raise ConfigError('parameters', f'a value has the wrong type: {exc}') from None
     try:

@@ -34,7 +34,7 @@ DATA_DIR = Path(__file__).resolve().parent / 'data'
 _META_KEYS = ('base', 'description', 'design', 'source')
 
 PLANT_SETS = ('table1', 'table2', 'validation_fig4', 'experiment')
-TEST_MODELS = ('none', 'delta_wing', 'f18')
+TEST_MODELS = ('none', 'delta_wing', 'f18', 'delta_wing_b', 'f18_b')
 
 
 @dataclass(frozen=True)
