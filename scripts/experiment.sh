@@ -5,7 +5,8 @@
 #                         [--hardware emulated-serial|emulated-sysfs]
 #
 # NAME: delta_nonadaptive | delta_adaptive | delta_high_rate | delta_large_high_rate |
-#       f18_no_inertia | f18_adaptive | open_loop_excitation
+#       f18_no_inertia | f18_adaptive | open_loop_excitation |
+#       delta_beyond | delta_high_rate_beyond | delta_large_high_rate_beyond | f18_beyond
 # Lockstep (sim time, faster than real time, deterministic) unless --realtime.  Results go to
 # DIR/<name>_<UTC timestamp>/ (DIR default: bags/): bag/ (wdm_bags record, when installed),
 # csv/ (controller_state.csv, estimates.csv, wing_cmd.csv), estimates.yaml (the final estimates: pass
@@ -13,7 +14,7 @@
 # Uses ROS_DOMAIN_ID from the environment (a random one in 100..200 if unset).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 64; }
+usage() { sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 64; }
 [ $# -ge 1 ] || usage
 NAME="$1"; shift
 CYCLES=8; REALTIME=0; OUTBASE="$ROOT/bags"; WARM=""; HARDWARE=""
@@ -32,6 +33,7 @@ done
 [ -n "$HARDWARE" ] && REALTIME=1
 case "$NAME" in
     delta_nonadaptive|delta_adaptive|delta_high_rate|delta_large_high_rate|f18_no_inertia|f18_adaptive|open_loop_excitation) ;;
+    delta_beyond|delta_high_rate_beyond|delta_large_high_rate_beyond|f18_beyond) ;;
     *) echo "experiment.sh: unknown experiment '$NAME'" >&2; usage ;;
 esac
 set +u

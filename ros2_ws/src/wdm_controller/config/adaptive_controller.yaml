@@ -40,10 +40,13 @@ adaptive_controller:
     pe_filter_lambda: 5.0       # rad/s, filter lambda^2/(s+lambda)^2 on both sides of the plant equation
     pe_forgetting: 0.03         # 1/s, forgetting rate while tr(P) < pe_trace_max
     pe_trace_max: 50.0          # covariance trace bound
-    pe_p0: 10.0                 # P0 = pe_p0 I
+    pe_p0: 1.0                  # P0 = pe_p0 I
     pe_noise: 1.0               # (N m)^2, sample weight
     pe_inertia_ratio_min: 0.5   # projection of Lambda
     pe_inertia_ratio_max: 2.0
     pe_beta_min: [-10.0, -30.0, -30.0, -60.0]   # N m, box of beta
     pe_beta_max: [10.0, 30.0, 30.0, 60.0]
     pe_rms_time_s: 5.0          # s, running RMS of the prediction error
+    servo_compensation: false   # beyond the paper: command phi for where the servo will be (wdm_core/servo_comp.py)
+    comp_servo_time_constant_s: 0.02   # s, the servo lag the compensation assumes (plant_sim default)
+    comp_servo_rate_deg_s: 400.0       # deg/s, the servo rate limit it assumes

@@ -1,5 +1,6 @@
 """Parameter declarations of the adaptive_controller node (defaults from wdm_core.control.PARAM_DEFAULTS)."""
 from wdm_core.adaptation import PARAM_DOCS as ADAPTATION_DOCS
+from wdm_core.servo_comp import PARAM_DOCS as SERVO_COMP_DOCS
 from wdm_core.control import PARAM_DEFAULTS as D
 from wdm_ros.params import ParamSpec
 
@@ -53,4 +54,5 @@ SPECS = [
               'so that a recording misses no step; the plant re-sends its first sample meanwhile', 0, 100),
 ]
 # the adaptation laws beyond the paper's (wdm_core.adaptation, docs/controller.md)
-SPECS += [ParamSpec(name, D[name], text, lo, hi) for name, (text, lo, hi) in ADAPTATION_DOCS.items()]
+SPECS += [ParamSpec(name, D[name], text, lo, hi)
+          for name, (text, lo, hi) in {**ADAPTATION_DOCS, **SERVO_COMP_DOCS}.items()]

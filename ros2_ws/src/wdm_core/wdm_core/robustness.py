@@ -11,10 +11,11 @@ batch runner's loop, checked against it) split over ``processes`` worker process
 Per case: steady RMS (deg, mean of the last two cycles, against the encoder; also against the true angle),
 time to steady (s, the batch runner's rule: wdm_core.batch.steady_state), beta/Lambda drift over the
 last 10 cycles (max_i |beta_i(end) - beta_i(end - 10 cycles)| in N m, |Lambda(end) - Lambda(end - 10)|),
-and divergence.  **Divergence** (a case fails) when any of:
-  - the state became non-finite or |theta| > 10 rad (the arm went over; the kernel stops the case);
-  - some cycle's max |e| exceeds 10 deg;
-  - the steady RMS exceeds twice the best cycle's RMS plus 0.5 deg (the error grew back).
+and two failure flags:
+  - **diverged**: the state became non-finite or |theta| > 10 rad (the arm went over; the kernel stops the
+    case), or some cycle after the first two has max |e| > 10 deg, or the steady RMS exceeds twice the best
+    cycle's RMS plus 0.5 deg (the error grew back);
+  - **transient**: some cycle's max |e| exceeded 10 deg at all (also a start-up excursion that recovered).
 Outputs: a Markdown table (stdout and DIR/robustness.md), DIR/robustness.json and a PNG heat map
 DIR/robustness.png (steady RMS per variant and maneuver/law, diverged cells marked).
 """
@@ -98,6 +99,14 @@ def build_cases(model_sets: Sequence[str], variants: Sequence[str], maneuvers: S
     """The matrix's cases: the experiment's params files, the variant, the law (ROS parameter overrides
     ``controller_sets`` for every case, e.g. servo_compensation)."""
     out = []
+    memo: dict[tuple, dict[str, Any]] = {}
+
+    def merged(files: list[str], node: str, extra: dict[str, Any]) -> dict[str, Any]:
+        key = (tuple(files), node, repr(sorted(extra.items())))
+        if key not in memo:
+            memo[key] = batch.merged_params(files, node, extra)
+        return dict(memo[key])
+
     for ms in model_sets:
         if ms not in MODEL_SETS:
             raise ConfigError('model_set', f'must be one of {list(MODEL_SETS)}, got {ms!r}')
@@ -111,7 +120,7 @@ def build_cases(model_sets: Sequence[str], variants: Sequence[str], maneuvers: S
                 files = batch.experiment_files(exp)
                 spec = dict(VARIANTS[var])
                 corner = spec.pop('corner', None)
-                plant_values = batch.merged_params(files, 'plant_sim', {**spec, 'test_model': models[MODEL_SETS[ms] - 1]})
+                plant_values = merged(files, 'plant_sim', {**spec, 'test_model': models[MODEL_SETS[ms] - 1]})
                 for law in laws:
                     key = CaseKey(ms, var, man, law)
                     extra = dict(controller_sets or {})
@@ -121,7 +130,7 @@ def build_cases(model_sets: Sequence[str], variants: Sequence[str], maneuvers: S
                         extra['servo_compensation'] = True
                     if law_name != 'oracle':
                         extra['adaptation_law'] = law_name
-                    ctl_values = batch.merged_params(files, 'adaptive_controller', extra)
+                    ctl_values = merged(files, 'adaptive_controller', extra)
                     model = None
                     if corner is not None:
                         base = vecsim.case_from_values(key.name, plant_values, ctl_values,
@@ -183,11 +192,13 @@ def case_metrics(res: vecsim.VecResult, i: int) -> dict[str, Any]:
     beta_drift = float(np.max(np.abs(res.beta[i, -1] - res.beta[i, -1 - d]))) if d > 0 else math.nan
     ratio_drift = float(abs(res.inertia_ratio[i, -1] - res.inertia_ratio[i, -1 - d])) if d > 0 else math.nan
     max_e = float(np.nanmax(res.max_deg[i])) if np.any(np.isfinite(res.max_deg[i])) else math.inf
+    late = res.max_deg[i][2:]
+    max_late = float(np.nanmax(late)) if late.size and np.any(np.isfinite(late)) else 0.0
     reasons = []
     if not res.finite[i] or not np.all(np.isfinite(rms)):
         reasons.append('blew up')
-    if max_e > DIVERGED_MAX_DEG:
-        reasons.append(f'max |e| {max_e:.1f} deg')
+    if max_late > DIVERGED_MAX_DEG:
+        reasons.append(f'max |e| {max_late:.1f} deg after cycle 1')
     if math.isfinite(steady) and steady > 2.0 * best + 0.5:
         reasons.append('error grew back')
     return {'name': res.names[i], 'steady_rms_deg': steady, 'steady_rms_true_deg': float(np.mean(tail)),
@@ -196,18 +207,20 @@ def case_metrics(res: vecsim.VecResult, i: int) -> dict[str, Any]:
             'final_beta': [float(b) for b in res.beta[i, -1]], 'final_inertia_ratio': float(res.inertia_ratio[i, -1]),
             'pe_rms_Nm': float(res.extra['excitation'][i, 0]), 'cov_trace': float(res.extra['excitation'][i, 1]),
             'cov_min_eig': float(res.extra['excitation'][i, 2]),
-            'diverged': bool(reasons), 'why': ', '.join(reasons),
+            'diverged': bool(reasons), 'why': ', '.join(reasons), 'transient': max_e > DIVERGED_MAX_DEG,
             'cycles_rms_deg': [float(x) for x in rms]}
 
 
 def markdown_table(keys: Sequence[CaseKey], metrics: Sequence[dict[str, Any]]) -> str:
     """One row per case: steady RMS (encoder / true), time to steady, drift, divergence."""
     lines = ['| set | variant | maneuver | law | steady RMS (deg) | true-angle RMS (deg) | to steady (s) | '
-             'beta drift (N m) | Lambda drift | Lambda | diverged |', '|---|---|---|---|---:|---:|---:|---:|---:|---:|---|']
+             'beta drift (N m) | Lambda drift | Lambda | max abs(e) (deg) | diverged |',
+             '|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|']
     for k, m in zip(keys, metrics):
         lines.append(f"| {k.model_set} | {k.variant} | {k.maneuver} | {k.law} | {m['steady_rms_deg']:.3f} | "
                      f"{m['steady_rms_true_deg']:.3f} | {m['time_to_steady_s']:.0f} | {m['beta_drift_Nm']:.3f} | "
                      f"{m['inertia_ratio_drift']:.3f} | {m['final_inertia_ratio']:.3f} | "
+                     f"{m['max_error_deg']:.1f}{' (transient)' if m['transient'] else ''} | "
                      f"{'**yes**: ' + m['why'] if m['diverged'] else 'no'} |")
     return '\n'.join(lines)
 
@@ -222,10 +235,12 @@ def heat_map(path: str, keys: Sequence[CaseKey], metrics: Sequence[dict[str, Any
     cols = sorted({(k.maneuver, k.law) for k in keys}, key=lambda c: (list(MANEUVERS).index(c[0]), c[1]))
     grid = np.full((len(rows), len(cols)), np.nan)
     div = np.zeros_like(grid, dtype=bool)
+    trans = np.zeros_like(grid, dtype=bool)
     for k, m in zip(keys, metrics):
         r, c = rows.index((k.model_set, k.variant)), cols.index((k.maneuver, k.law))
         grid[r, c] = m['steady_rms_deg'] if math.isfinite(m['steady_rms_deg']) else np.nan
         div[r, c] = m['diverged']
+        trans[r, c] = m['transient']
     fig, ax = plt.subplots(figsize=(1.1 * len(cols) + 3, 0.45 * len(rows) + 2))
     finite = grid[np.isfinite(grid)]
     norm = LogNorm(vmin=max(0.05, float(finite.min()) if finite.size else 0.05),
@@ -233,12 +248,12 @@ def heat_map(path: str, keys: Sequence[CaseKey], metrics: Sequence[dict[str, Any
     im = ax.imshow(np.where(np.isfinite(grid), grid, norm.vmax), cmap='viridis', norm=norm, aspect='auto')
     for r in range(len(rows)):
         for c in range(len(cols)):
-            text = 'DIV' if div[r, c] else f'{grid[r, c]:.2f}'
+            text = 'DIV' if div[r, c] else f'{grid[r, c]:.2f}' + ('*' if trans[r, c] else '')
             ax.text(c, r, text, ha='center', va='center', fontsize=7, color='red' if div[r, c] else 'white')
     ax.set_xticks(range(len(cols)), [f'{m}\n{law}' for m, law in cols], fontsize=7, rotation=45, ha='right')
     ax.set_yticks(range(len(rows)), [f'{s}: {v}' for s, v in rows], fontsize=7)
     fig.colorbar(im, ax=ax, label='steady RMS (deg)')
-    ax.set_title(title, fontsize=9)
+    ax.set_title(title + '\n(DIV = diverged, * = a transient above 10 deg)', fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -272,9 +287,10 @@ def main_matrix(args: argparse.Namespace, controller_sets: dict[str, Any]) -> in
     t2 = time.perf_counter()
     metrics = [case_metrics(res, i) for i in range(len(keys))]
     n_div = sum(m['diverged'] for m in metrics)
+    n_tr = sum(m['transient'] for m in metrics)
     sim_s = len(keys) * cycles * res.period
     summary = (f'robustness matrix: {len(keys)} cases x {cycles:g} cycles = {sim_s:.0f} s simulated; '
-               f'{n_div} diverged; wall {t2 - t0:.1f} s (set-up {t1 - t0:.1f} s, simulation {t2 - t1:.1f} s, '
+               f'{n_div} diverged, {n_tr} with a transient above 10 deg; wall {t2 - t0:.1f} s (set-up {t1 - t0:.1f} s, simulation {t2 - t1:.1f} s, '
                f'{args.processes} processes, {sim_s / max(t2 - t0, 1e-9):.0f}x real time)')
     table = markdown_table(keys, metrics)
     print(table)

@@ -39,6 +39,15 @@ LAW_GRADIENT, LAW_PE, LAW_ORACLE = 0.0, 1.0, 2.0
 @njit(cache=True)
 def _accel(c, th, om, phi, turb):
     """model.pitch_acceleration (+ the turbulence torque as plant.Plant._accel)."""
+    acc = _moment(c, th, om, phi) / c[J]
+    if turb != 0.0:
+        acc += turb * (1.0 / c[J])
+    return acc
+
+
+@njit(cache=True)
+def _moment(c, th, om, phi):
+    """model.total_moment (N m)."""
     b = th + c[PSI]
     ai = c[DS] * math.atan2(c[ARM] * math.cos(b) * om, c[U] + c[ARM] * math.sin(b) * om)
     alpha = ai + th + phi
@@ -53,10 +62,7 @@ def _accel(c, th, om, phi, turb):
         cn = c[M_KP] * s * math.cos(am) + c[M_KV] * s * abs(s)
         m_aero = c[M_X] * (c[M_QA] * cn) - c[M_DAMP] * om
     m_grav = c[M_MGD] * math.cos(th + c[M_CG])
-    acc = (c[MGC] * math.cos(th + c[GAMMA]) + aero + (m_aero + m_grav)) / c[J]
-    if turb != 0.0:
-        acc += turb * (1.0 / c[J])
-    return acc
+    return c[MGC] * math.cos(th + c[GAMMA]) + aero + (m_aero + m_grav)
 
 
 @njit(cache=True)
@@ -214,9 +220,15 @@ def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, r
         for i in range(4):
             bf = bf + beta[i] * f[i]
         v = thd_dd + c[KD] * e_dot + c[KP] * e
-        if law == LAW_ORACLE:
+        if law == LAW_ORACLE:   # invert the true moment: M(theta, theta_dot, phi) = J v (Newton from the split)
             rest, m_a2 = _true_split(c, theta, td)
             xi = c[J] * v - rest
+            ph_o = xi / m_a2
+            for _ in range(4):
+                r0 = _moment(c, theta, td, ph_o) - c[J] * v
+                dm = (_moment(c, theta, td, ph_o + 1e-6) - _moment(c, theta, td, ph_o - 1e-6)) / 2e-6
+                ph_o = ph_o - r0 / dm
+            xi = ph_o * m_a2
         else:
             xi = inertia * v
             xi -= m_a1k + m_gk + bf
