@@ -40,7 +40,7 @@ adaptive_controller:
     pe_filter_lambda: 5.0       # rad/s, filter lambda^2/(s+lambda)^2 on both sides of the plant equation
     pe_forgetting: 0.03         # 1/s, forgetting rate while tr(P) < pe_trace_max
     pe_trace_max: 50.0          # covariance trace bound
-    pe_p0: 1.0                  # P0 = pe_p0 I
+    pe_p0: 3.0                  # P0 = pe_p0 I
     pe_noise: 1.0               # (N m)^2, sample weight
     pe_inertia_ratio_min: 0.5   # projection of Lambda
     pe_inertia_ratio_max: 2.0

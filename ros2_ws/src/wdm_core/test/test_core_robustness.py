@@ -86,3 +86,23 @@ def test_corner_scaling_scales_the_five_quantities():
     assert s.p.lift_slope == pytest.approx(0.7 * m.p.lift_slope) and s.p.c == pytest.approx(1.3 * m.p.c)
     assert s.p.damping_scale == pytest.approx(0.7 * m.p.damping_scale)
     assert math.isfinite(s.p.q_inf)
+
+
+def test_second_model_set_is_what_docs_say():
+    from wdm_core.model import model_gravity_moment, model_moment, natural_frequency_damping
+    from wdm_core.params import load_plant_params, load_test_model
+    p = load_plant_params('experiment')
+    none, db, fb = load_test_model('none'), load_test_model('delta_wing_b'), load_test_model('f18_b')
+    assert db.x_cp > 0.0 and load_test_model('delta_wing').x_cp < 0.0
+    for deg in (0.0, 15.0, 30.0, 38.0):
+        th = math.radians(deg)
+        assert model_moment(th, 0.0, p, db) > 0.3        # nose-up, destabilizing
+        for tm in (db, fb):
+            wn, zeta = natural_frequency_damping(th, p, tm)   # raises when statically unstable
+            assert wn > 5.0 and zeta > 0.0
+    wn_none, _ = natural_frequency_damping(math.radians(15.0), p, none)
+    wn_b, _ = natural_frequency_damping(math.radians(15.0), p, db)
+    stiff = (wn_b ** 2 * (p.inertia + db.added_inertia)) / (wn_none ** 2 * p.inertia)
+    assert stiff == pytest.approx(0.89, abs=0.02)            # 11 % less static stiffness at 15 deg
+    assert model_gravity_moment(0.0, p, fb) == pytest.approx(0.9 * 9.81 * 0.03)   # c.g. behind: nose-up
+    assert model_gravity_moment(0.0, p, load_test_model('f18')) < 0.0

@@ -53,7 +53,7 @@ PARAM_DEFAULTS: dict[str, Any] = {
     'pe_filter_lambda': 5.0,
     'pe_forgetting': 0.03,
     'pe_trace_max': 50.0,
-    'pe_p0': 1.0,
+    'pe_p0': 3.0,
     'pe_noise': 1.0,
     'pe_inertia_ratio_min': 0.5,
     'pe_inertia_ratio_max': 2.0,
@@ -91,7 +91,7 @@ class PredictionErrorSettings:
     filter_lambda: float = 5.0         # rad/s
     forgetting: float = 0.03           # 1/s
     trace_max: float = 50.0
-    p0: float = 1.0
+    p0: float = 3.0
     noise: float = 1.0                 # (N m)^2
     inertia_ratio_min: float = 0.5
     inertia_ratio_max: float = 2.0
