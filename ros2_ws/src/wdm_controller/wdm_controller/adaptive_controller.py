@@ -145,7 +145,7 @@ class AdaptiveControllerNode(Node):
     def _publish_estimates(self, stamp, t: float, adapting: bool, in_deadband: bool, age: float) -> None:
         est = self.controller.estimates()
         msg = ParameterEstimates(beta=est['beta'], inertia_ratio=est['inertia_ratio'], inertia=est['inertia'],
-                                 adapting=adapting, in_deadband=in_deadband)
+                                 adapting=adapting, in_deadband=in_deadband, **self.controller.excitation())
         msg.header.stamp = stamp
         self.est_pub.publish(msg)
         arr = Float64MultiArray()

@@ -287,6 +287,13 @@ class AdaptiveController:
         return {'beta': [float(b) for b in self.beta], 'inertia_ratio': float(self.inertia_ratio),
                 'inertia': float(self.inertia_ratio * self.j_nom), 'j_nom': float(self.j_nom)}
 
+    def excitation(self) -> dict[str, float]:
+        """The prediction-error law's prediction_error_rms (N*m), covariance_trace, covariance_min_eig (NaN otherwise)."""
+        if self.law is None:
+            return {'prediction_error_rms': math.nan, 'covariance_trace': math.nan, 'covariance_min_eig': math.nan}
+        rms, trace, min_eig = (float(x[0]) for x in self.law.excitation())
+        return {'prediction_error_rms': rms, 'covariance_trace': trace, 'covariance_min_eig': min_eig}
+
     def load_estimates(self, data: dict[str, Any], source: str = 'estimates') -> None:
         """Set the estimates from a dict as written by :meth:`estimates` (warm start); ConfigError(source) if bad."""
         try:

@@ -167,6 +167,8 @@ def run_cases(cases: Sequence[vecsim.CaseSpec], cycles: float, processes: int = 
     processes = max(1, min(processes, n))
     if processes == 1:
         return _worker((list(cases), cycles, integration_rate_hz, [seed + i for i in range(n)]))
+    from wdm_core import vec_kernel
+    vec_kernel.warm_up()      # compile once here; the forked workers inherit it
     idx = [list(range(w, n, processes)) for w in range(processes)]
     jobs = [([cases[i] for i in ids], cycles, integration_rate_hz, [seed + i for i in ids]) for ids in idx]
     ctx = multiprocessing.get_context('fork')

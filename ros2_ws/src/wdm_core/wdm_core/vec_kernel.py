@@ -395,3 +395,11 @@ def run_cases(cs, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out,
                           ratio_out[i], excit[i], traces[i])
         steps[i] = st
         finite[i] = ok
+
+
+def warm_up() -> None:
+    """Compile the kernel (numba) in this process before worker processes fork from it (a no-op without numba)."""
+    z2 = np.zeros((0, 1))
+    run_cases(np.zeros((0, NC)), np.zeros(NK), np.eye(2), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(5),
+              np.zeros(5), z2, z2, z2, np.zeros((0, 1, 4)), z2, np.zeros((0, 3)), np.zeros(0, dtype=np.int64),
+              np.zeros(0, dtype=np.bool_), np.zeros((0, 0, 2)))

@@ -11,3 +11,10 @@ float64 inertia
 bool adapting
 # True when |e| was inside the deadband, so no update was made this step.
 bool in_deadband
+# Excitation and fit of the prediction-error law (adaptation_law prediction_error; NaN with the paper's law):
+# running RMS of the prediction error, N*m (time constant pe_rms_time_s).
+float64 prediction_error_rms
+# Trace of the covariance P (mixed units: (N*m)^2 for beta, 1 for Lambda).
+float64 covariance_trace
+# Smallest eigenvalue of P (same units): the least-excited direction is the largest 1/eig.
+float64 covariance_min_eig
