@@ -1,7 +1,7 @@
 """The robustness matrix: plant variants x maneuvers x adaptation laws, 30 cycles each, in one command.
 
     wdm_batch --robustness [--model-set paper|second|both] [--laws gradient,prediction_error] [--cycles 30]
-              [--processes 2] [--integration-rate 1000] [--out DIR] [--variants ...] [--maneuvers ...]
+              [--processes 2] [--integration-rate 250] [--out DIR] [--variants ...] [--maneuvers ...]
 
 Each case is a paper experiment's configuration (the maneuver and test model of delta_adaptive,
 delta_high_rate, delta_large_high_rate, f18_adaptive; with the second model set the test models
@@ -61,6 +61,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
     **{name: {'corner': scales} for name, scales in CORNERS.items()},
 }
 DIVERGED_MAX_DEG = 10.0
+#: RK4 sub-step rate of the matrix (Hz): 4 sub-steps per control period instead of the plant's 17.  Over the
+#: whole matrix the steady RMS differs from the 1 kHz run by at most the amount in docs/controller.md.
+MATRIX_INTEGRATION_RATE_HZ = 250.0
 DRIFT_CYCLES = 10
 
 
@@ -271,8 +274,9 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--variants', default=','.join(VARIANTS), help='comma list of plant variants (robustness)')
     ap.add_argument('--maneuvers', default=','.join(MANEUVERS), help='comma list of maneuvers (robustness)')
     ap.add_argument('--processes', type=int, default=2, help='worker processes (robustness; default 2 = both cores)')
-    ap.add_argument('--integration-rate', type=float, default=None,
-                    help='RK4 sub-step rate, Hz (robustness; default the plant_sim file\'s, 1000)')
+    ap.add_argument('--integration-rate', type=float, default=MATRIX_INTEGRATION_RATE_HZ,
+                    help='RK4 sub-step rate, Hz (robustness; default %(default)s: the matrix statistics agree with '
+                         '1000 Hz, the plant_sim rate, docs/controller.md; 0 = the plant_sim file\'s rate)')
 
 
 def main_matrix(args: argparse.Namespace, controller_sets: dict[str, Any]) -> int:
@@ -285,7 +289,7 @@ def main_matrix(args: argparse.Namespace, controller_sets: dict[str, Any]) -> in
                         [m.strip() for m in args.maneuvers.split(',')], laws, controller_sets)
     keys = [k for k, _ in built]
     t1 = time.perf_counter()
-    res = run_cases([c for _, c in built], cycles, args.processes, args.integration_rate)
+    res = run_cases([c for _, c in built], cycles, args.processes, args.integration_rate or None)
     t2 = time.perf_counter()
     metrics = [case_metrics(res, i) for i in range(len(keys))]
     n_div = sum(m['diverged'] for m in metrics)
