@@ -85,7 +85,7 @@ def test_filter_matrices_are_the_exact_zoh_discretization():
 def test_law_identifies_a_simulated_plant_equation_exactly():
     """Plant obeying the controller's model exactly: J theta_ddot = xi + known + beta.F (held xi, 1 kHz)."""
     beta_true, ratio_true, j_nom = np.array([0.3, -2.0, 1.5, -5.0]), 1.4, 0.109
-    s = PredictionErrorSettings(period=T, forgetting=0.0)
+    s = PredictionErrorSettings(period=T, forgetting=0.0, p0=10.0)
     law = PredictionErrorLaw(s, np.zeros((1, 4)), np.ones(1), j_nom)
     theta, omega, n_sub = 0.2, 0.0, 16
     for k in range(61 * 60):

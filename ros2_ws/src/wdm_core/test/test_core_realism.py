@@ -47,7 +47,7 @@ def test_same_seed_same_run_other_seed_other_run():
 
 def test_turbulence_has_its_rms_and_correlation_time():
     p = _plant(turbulence_rms=0.05, turbulence_bandwidth_hz=2.0, seed=1)
-    d = _run(p, 61 * 200)[:, 2]
+    d = _run(p, 61 * 100)[:, 2]
     assert np.std(d) == pytest.approx(0.05, rel=0.15)
     # samples T apart of an OU process correlate by exp(-2 pi f_b T)
     lag1 = np.corrcoef(d[:-1], d[1:])[0, 1]

@@ -13,8 +13,8 @@ time to steady (s, the batch runner's rule: wdm_core.batch.steady_state), beta/L
 last 10 cycles (max_i |beta_i(end) - beta_i(end - 10 cycles)| in N m, |Lambda(end) - Lambda(end - 10)|),
 and two failure flags:
   - **diverged**: the state became non-finite or |theta| > 10 rad (the arm went over; the kernel stops the
-    case), or some cycle after the first two has max |e| > 10 deg, or the steady RMS exceeds twice the best
-    cycle's RMS plus 0.5 deg (the error grew back);
+    case), or some cycle after the first two has max |e| > 10 deg, or the steady RMS exceeds 10 deg (the arm is
+    pinned somewhere) or twice the best cycle's RMS plus 0.5 deg (the error grew back);
   - **transient**: some cycle's max |e| exceeded 10 deg at all (also a start-up excursion that recovered).
 Outputs: a Markdown table (stdout and DIR/robustness.md), DIR/robustness.json and a PNG heat map
 DIR/robustness.png (steady RMS per variant and maneuver/law, diverged cells marked).
@@ -204,7 +204,9 @@ def case_metrics(res: vecsim.VecResult, i: int) -> dict[str, Any]:
         reasons.append('blew up')
     if max_late > DIVERGED_MAX_DEG:
         reasons.append(f'max |e| {max_late:.1f} deg after cycle 1')
-    if math.isfinite(steady) and steady > 2.0 * best + 0.5:
+    if math.isfinite(steady) and steady > DIVERGED_MAX_DEG:
+        reasons.append(f'steady RMS {steady:.1f} deg')
+    elif math.isfinite(steady) and steady > 2.0 * best + 0.5:
         reasons.append('error grew back')
     return {'name': res.names[i], 'steady_rms_deg': steady, 'steady_rms_true_deg': float(np.mean(tail)),
             'time_to_steady_s': t_ss, 'best_cycle_rms_deg': best, 'max_error_deg': max_e,
