@@ -35,7 +35,6 @@ import numpy as np
 from wdm_core import batch, vecsim
 from wdm_core.errors import ConfigError
 from wdm_core.model import PlantModel
-from wdm_core.params import load_test_model
 
 #: Maneuvers: (label, experiment whose configuration is used, test model of the paper set, of the second set).
 MANEUVERS = {

@@ -1,12 +1,10 @@
-"""The batch runner's loop for many cases at once, vectorized with numpy across cases.
+"""Many cases of the batch runner's loop at once: packing CaseSpecs for the compiled kernel (wdm_core.vec_kernel).
 
-Same plant (Eq. (2), wdm_core.model), servo, encoder, estimator, trajectory, control law and update laws
-as ``wdm_core.batch.run`` (plant.Plant + control.AdaptiveController), written on arrays of shape (n,) so
-that one numpy operation steps every case: a robustness matrix of ~100 cases costs about what one case
-costs.  The formulas mirror the scalar code operation for operation (the test
-``test_core_robustness.py`` checks a case against ``batch.run`` to 1e-9 rad).  Additional laws that only
-make sense in simulation: ``oracle`` (cancels the true plant, the paper's gains and everything else).
-
+A case is a plant (validated plant_sim configuration, its model possibly replaced by a robustness variant), the
+controller's settings and a law (the controller's adaptation laws, or ``oracle``: it cancels the true plant,
+simulation only).  ``simulate`` runs every case through ``vec_kernel.run_case``, the batch runner's loop
+(plant.Plant + control.AdaptiveController) on flat floats, compiled with numba when installed; the test
+``test_core_robustness.py`` checks a case of each law against ``batch.run`` to 1e-9 rad at every step.
 Units: SI inside (rad, rad/s, N m, kg m^2, s); the statistics are returned in degrees.
 """
 from __future__ import annotations
