@@ -50,10 +50,13 @@ def test_divergence_is_detected():
 
 
 def test_short_matrix_has_no_divergence_with_the_prediction_error_law():
-    """CI: both model sets, nominal and turbulence + jitter, all four maneuvers, 4 cycles, on 2 processes."""
-    built = robustness.build_cases(['paper', 'second'], ['nominal', 'turbulence_jitter'], list(robustness.MANEUVERS),
+    """CI: both model sets, nominal and turbulence + jitter, all four maneuvers, 4 cycles, on 2 processes
+    (without numba, where the kernel runs as plain Python at about the batch runner's speed: 2 maneuvers, 2 cycles)."""
+    from wdm_core.vec_kernel import HAVE_NUMBA
+    maneuvers = list(robustness.MANEUVERS) if HAVE_NUMBA else ['large_high_rate', 'f18']
+    built = robustness.build_cases(['paper', 'second'], ['nominal', 'turbulence_jitter'], maneuvers,
                                    ['prediction_error'])
-    res = robustness.run_cases([c for _, c in built], cycles=4, processes=2)
+    res = robustness.run_cases([c for _, c in built], cycles=4 if HAVE_NUMBA else 2, processes=2)
     metrics = [robustness.case_metrics(res, i) for i in range(len(built))]
     bad = [(k.name, m['why']) for (k, _), m in zip(built, metrics) if m['diverged']]
     assert not bad, bad
