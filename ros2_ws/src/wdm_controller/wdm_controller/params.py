@@ -1,4 +1,6 @@
 """Parameter declarations of the adaptive_controller node (defaults from wdm_core.control.PARAM_DEFAULTS)."""
+from wdm_core.adaptation import PARAM_DOCS as ADAPTATION_DOCS
+from wdm_core.servo_comp import PARAM_DOCS as SERVO_COMP_DOCS
 from wdm_core.control import PARAM_DEFAULTS as D
 from wdm_ros.params import ParamSpec
 
@@ -51,3 +53,6 @@ SPECS = [
               '(e.g. plant_sim,state_recorder,wdm_bag_recorder) whose /wdm/ready announcement the first step '
               'waits for, every output topic matched in both directions (wdm_ros.readiness); empty = at once'),
 ]
+# the adaptation laws beyond the paper's (wdm_core.adaptation, docs/controller.md)
+SPECS += [ParamSpec(name, D[name], text, lo, hi)
+          for name, (text, lo, hi) in {**ADAPTATION_DOCS, **SERVO_COMP_DOCS}.items()]
