@@ -3,7 +3,14 @@
 A node whose configuration is invalid raises ``wdm_core.errors.ConfigError``
 (or one of rclpy's parameter exceptions) from its constructor; ``run_node``
 prints the message naming the parameter and returns exit code 2, so the rig
-never runs with a bad configuration.
+never runs with a bad configuration.  So does a parameter name given in a params file or
+with ``-p`` that the node does not declare (a misspelt name would otherwise be ignored and
+the default used), and a missing or malformed ``--params-file`` (checked by
+``wdm_ros.config_check``).
+
+The spin adds nothing per wake-up: rclpy's ``spin_until_future_complete`` adds a
+done-callback to the future on every wake-up (a leak of ~2 MB/min at 61 Hz), so
+``spin_until_done`` adds one done-callback once and calls ``spin_once`` in a loop.
 """
 
 import sys
@@ -14,15 +21,39 @@ from rclpy.exceptions import (InvalidParameterTypeException,
                               InvalidParameterValueException,
                               ParameterException)
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.task import Future
 
 from wdm_core.errors import ConfigError
+from wdm_ros.config_check import check_ros_args, unknown_parameter_error
 
 EXIT_CONFIG_ERROR = 2
 
 _PARAM_ERRORS = (ConfigError, InvalidParameterValueException,
                  InvalidParameterTypeException, ParameterException)
+
+
+def spin_until_done(executor: Executor, node: Node, done_future: Optional[Future] = None) -> None:
+    """Spin ``executor`` (which holds ``node``) until its context shuts down, it is shut down, or
+    ``done_future`` is done.
+
+    Unlike ``Executor.spin_until_future_complete``, nothing accumulates per wake-up: the future
+    gets one done-callback, which triggers a guard condition of ``node`` (so a future completed
+    from another thread also ends the wait), and each loop turn is a plain ``spin_once``.
+    """
+    guard = None
+    if done_future is not None:
+        guard = node.create_guard_condition(lambda: None)
+        done_future.add_done_callback(lambda _future: guard.trigger())
+    try:
+        while executor.context.ok() and not (done_future is not None and done_future.done()):
+            executor.spin_once()
+            if getattr(executor, '_is_shutdown', False):     # Executor.shutdown() was called
+                break
+    finally:
+        if guard is not None:
+            node.destroy_guard_condition(guard)
 
 
 def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
@@ -37,7 +68,18 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
     Call ``on_shutdown()`` of the node, if it has one, before destroying it
     (e.g. to drive a servo to its safe position or close a file).
     """
-    rclpy.init(args=args)
+    argv = sys.argv if args is None else args
+    problem = check_ros_args(argv)
+    if problem:
+        print(f'[{name}] refusing to start: {problem}', file=sys.stderr, flush=True)
+        return EXIT_CONFIG_ERROR
+    try:
+        rclpy.init(args=args)
+    except RCLError as exc:
+        print(f'[{name}] refusing to start: the ROS arguments could not be parsed ({exc}). '
+              'Check every --params-file (node_name: ros__parameters: name: value) and '
+              "every -p name:=value.", file=sys.stderr, flush=True)
+        return EXIT_CONFIG_ERROR
     node = None
     try:
         try:
@@ -45,14 +87,14 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
         except _PARAM_ERRORS as exc:
             print(f'[{name}] refusing to start: {exc}', file=sys.stderr, flush=True)
             return EXIT_CONFIG_ERROR
+        problem = unknown_parameter_error(node)
+        if problem:
+            print(f'[{name}] refusing to start: {problem}', file=sys.stderr, flush=True)
+            return EXIT_CONFIG_ERROR
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        done_future = getattr(node, 'done_future', None)
         try:
-            if done_future is not None:
-                executor.spin_until_future_complete(done_future)
-            else:
-                executor.spin()
+            spin_until_done(executor, node, getattr(node, 'done_future', None))
         except RCLError:
             # A signal can shut the context down while the executor builds its wait set
             # ('context is not valid'): that is the requested shutdown, not a failure.
