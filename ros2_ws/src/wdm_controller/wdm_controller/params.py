@@ -31,6 +31,8 @@ SPECS = [
               "(the printed signs; diverges, kept for comparison)"),
     ParamSpec('saturation_policy', D['saturation_policy'], "'skip': no update on a step whose phi was clipped; "
               "'update': update anyway"),
+    ParamSpec('inertia_regressor', D['inertia_regressor'], "Regressor of the inertia-ratio update: 'measured' "
+              "(theta_ddot estimate, the paper) or 'desired' (theta_d_ddot)"),
     ParamSpec('phi_min_deg', D['phi_min_deg'], 'Lower servo travel limit for the command, deg', -90.0, 90.0),
     ParamSpec('phi_max_deg', D['phi_max_deg'], 'Upper servo travel limit for the command, deg', -90.0, 90.0),
     ParamSpec('adapt', D['adapt'], 'Adaptation enabled at start (service ~/set_adaptation toggles it)',
