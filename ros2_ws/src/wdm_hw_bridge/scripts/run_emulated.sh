@@ -76,7 +76,9 @@ else
 fi
 # encoder_stale_s 0.5 (rig default 0.1): the emulator is a Python process on a shared machine and can
 # stall for more than 0.1 s when other processes start; the bridge would latch a stale-data fault.
+# board_failsafe_timeout_s 1.0 (rig default 0.25): the board's / sysfs guard's no-host-write limit, for the same reason.
 hw_bridge --ros-args --params-file "$PARAMS" "${DEV[@]}" -p encoder_stale_s:=0.5 -p link_timeout_s:=1.0 \
+    -p board_failsafe_timeout_s:=1.0 \
     ${BRIDGE_ARGS[@]+"${BRIDGE_ARGS[@]}"} \
     > "$ROOT/bridge.log" 2>&1 &
 BRIDGE_PID=$!

@@ -118,7 +118,7 @@ def rig(tmp_path, ros):
         log = open(tmp_path / 'bridge.log', 'w')
         # 0.5 s stale limit: the Python emulator can stall > 0.1 s when processes start on this machine
         bridge = subprocess.Popen([executable('hw_bridge'), '--ros-args', *dev, '-p', 'encoder_stale_s:=0.5', '-p', 'link_timeout_s:=1.0',
-                                   *params],
+                                   '-p', 'board_failsafe_timeout_s:=1.0', *params],
                                   stdout=log, stderr=subprocess.STDOUT, env=env)
         procs.append(bridge)
         return info, bridge

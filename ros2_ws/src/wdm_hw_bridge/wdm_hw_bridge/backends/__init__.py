@@ -7,7 +7,7 @@ def make_backend(cfg, safe_pulse_us: float) -> Backend:
     """Build the backend named by ``cfg.backend`` ('serial' or 'sysfs'), servo on a Maestro if asked."""
     if cfg.backend == 'sysfs':
         from .sysfs import SysfsBackend
-        backend = SysfsBackend(cfg)
+        backend = SysfsBackend(cfg, safe_pulse_us)
     else:
         from .serial_board import SerialBackend
         backend = SerialBackend(cfg, safe_pulse_us)

@@ -1,0 +1,148 @@
+"""The sysfs servo guard (wdm_hw_bridge/guard.py): the PWM goes safe when the bridge is gone.
+
+Real processes against the emulated sysfs tree: the installed hw_bridge, killed with SIGKILL
+or stopped with SIGSTOP (a hung bridge), the guard it started, the emulator playing the kernel.
+The PWM is observed in its files (what the kernel driver would get) and in the emulator's
+pulse log.  Times are printed, not asserted tightly (bench/guard_bench.py measures them).
+"""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+
+from wdm_hw_bridge import guard
+from wdm_hw_bridge.emulator.harness import child_env, pick_domain_id, read_state, start_emulator, stop
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[4] / 'bench'))
+import guard_bench as gb  # noqa: E402
+
+pytestmark = pytest.mark.faults
+DOMAIN = pick_domain_id()
+SAFE_NS = str(int(gb.SAFE_US * 1000))
+
+
+def guard_pids(root):
+    """PIDs of guard processes working on the tree under ``root``."""
+    pids = []
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            try:
+                with open(f'/proc/{entry}/cmdline', 'rb') as fh:
+                    cmd = fh.read().split(b'\0')
+            except OSError:
+                continue
+            if b'wdm_hw_bridge.guard' in cmd and any(root.encode() in c for c in cmd):
+                pids.append(int(entry))
+    return pids
+
+
+@pytest.fixture
+def sysfs_rig(tmp_path):
+    env = child_env(DOMAIN)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    tree = tempfile.mkdtemp(prefix='wdm_guard_test_', dir=gb.tree_parent())   # tmpfs, as sysfs is in memory
+    emu, info = start_emulator('sysfs', tree, env)
+    commander = gb.Commander(ctx)
+    yield info, env, commander
+    commander.close()
+    rclpy.shutdown(context=ctx)
+    for pid in guard_pids(tree):
+        os.kill(pid, signal.SIGKILL)
+    stop(emu)
+    shutil.rmtree(tree, ignore_errors=True)
+
+
+def test_make_safe_leaves_an_output_that_is_off_off(tmp_path):
+    (tmp_path / 'enable').write_text('0')
+    (tmp_path / 'duty_cycle').write_text('1722000')
+    assert guard.make_safe(str(tmp_path), 1500000, 0.0) == 'output already off; left off'
+    assert (tmp_path / 'duty_cycle').read_text() == '1722000'
+    (tmp_path / 'enable').write_text('1')
+    assert guard.make_safe(str(tmp_path), 1500000, 0.0) == 'duty_cycle 1500000 ns, enable 0'
+    assert (tmp_path / 'duty_cycle').read_text() == '1500000' and (tmp_path / 'enable').read_text() == '0'
+
+
+def test_kill_9_of_the_bridge_drives_the_pwm_safe_then_off(sysfs_rig, tmp_path):
+    info, env, commander = sysfs_rig
+    times = []
+    for k in range(3):
+        t_safe, t_off = gb.measure_kill(info, env, commander, str(tmp_path / f'bridge_{k}.log'))
+        times.append((t_safe, t_off))
+        assert t_safe is not None, f'kill {k}: duty_cycle never became the safe pulse'
+        assert t_off is not None, f'kill {k}: the output was never switched off'
+        assert t_off >= t_safe + 0.3 - 0.02           # safe_hold_s (0.3) at the safe pulse first
+        assert '[hw_bridge_guard] bridge process gone (heartbeat pipe closed)' in \
+            (tmp_path / f'bridge_{k}.log').read_text()
+    print('kill -9 -> safe pulse, output off (ms):', [(round(1e3 * a, 1), round(1e3 * b, 1)) for a, b in times])
+    t_end = time.monotonic() + 3.0                      # the emulator writes state.json every few ms
+    while read_state(info).get('pulse_us') is not None and time.monotonic() < t_end:
+        time.sleep(0.01)
+    log = read_state(info)['pulse_log']                 # what the emulated servo got: commanded, safe, off
+    tail = [p for _, p in log][-3:]
+    assert tail[-1] is None and tail[-2] == gb.SAFE_US
+    assert not guard_pids(info['sysfs_root'])                # each guard exited after its work
+
+
+def test_hung_bridge_guard_takes_over_and_the_bridge_latches_a_fault(sysfs_rig, tmp_path):
+    """SIGSTOP (the bridge alive but not writing): after board_failsafe_timeout_s (1 s here) the guard drives
+    safe and switches off; on SIGCONT the bridge sees it, latches a fault, holds the safe pulse."""
+    info, env, commander = sysfs_rig
+    log_path = tmp_path / 'bridge.log'
+    with open(log_path, 'w') as log:
+        bridge = subprocess.Popen(gb.bridge_cmd(info, '-p', 'board_failsafe_timeout_s:=1.0',
+                                                '-p', 'diagnostics_rate_hz:=5.0'),
+                                  stdout=log, stderr=subprocess.STDOUT, env=env)
+    try:
+        assert commander.until(lambda: gb.read_pwm(info, 'duty_cycle') == gb.commanded_ns(), 30.0)
+        os.kill(bridge.pid, signal.SIGSTOP)
+        t0 = time.monotonic()
+        while gb.read_pwm(info, 'enable') != '0' and time.monotonic() - t0 < 5.0:
+            time.sleep(0.001)
+        took = time.monotonic() - t0
+        assert gb.read_pwm(info, 'enable') == '0' and gb.read_pwm(info, 'duty_cycle') == SAFE_NS
+        assert took >= 1.0 + 0.3 - 0.05                 # timeout, then safe_hold_s at safe
+        os.kill(bridge.pid, signal.SIGCONT)
+        # the bridge, alive again, latched a fault: safe pulse on, commands refused
+        assert commander.until(lambda: gb.read_pwm(info, 'enable') == '1', 10.0)
+        commander.until(lambda: False, 1.0)             # commands keep coming: still refused
+        assert gb.read_pwm(info, 'duty_cycle') == SAFE_NS
+        text = log_path.read_text()
+        assert 'no heartbeat from the bridge for 1 s' in text
+        assert 'encoder fault, servo safe, encoder not published: device lost: servo guard took over' in text
+        assert len(guard_pids(info['sysfs_root'])) == 1      # a new guard watches the bridge again
+    finally:
+        os.kill(bridge.pid, signal.SIGCONT)
+        assert stop(bridge) == 0                        # SIGINT: the bridge releases, the guard quits
+    assert gb.read_pwm(info, 'enable') in ('0', '')      # off (or unexported: the bridge exported it)
+    assert not guard_pids(info['sysfs_root'])
+    assert log_path.read_text().count('[hw_bridge_guard]') == 1     # the orderly stop was not a trip
+
+
+def test_a_killed_guard_is_restarted(sysfs_rig, tmp_path):
+    info, env, commander = sysfs_rig
+    log_path = tmp_path / 'bridge.log'
+    with open(log_path, 'w') as log:
+        bridge = subprocess.Popen(gb.bridge_cmd(info), stdout=log, stderr=subprocess.STDOUT, env=env)
+    try:
+        assert commander.until(lambda: gb.read_pwm(info, 'duty_cycle') == gb.commanded_ns()
+                               and len(guard_pids(info['sysfs_root'])) == 1, 30.0)
+        first = guard_pids(info['sysfs_root'])[0]
+        os.kill(first, signal.SIGKILL)
+        assert commander.until(lambda: guard_pids(info['sysfs_root']) not in ([], [first]), 5.0)
+        assert gb.read_pwm(info, 'duty_cycle') == gb.commanded_ns()    # the bridge kept control
+        os.kill(bridge.pid, signal.SIGKILL)                 # and the new guard does its job
+        t0 = time.monotonic()
+        while gb.read_pwm(info, 'duty_cycle') != SAFE_NS and time.monotonic() - t0 < 5.0:
+            time.sleep(0.001)
+        assert gb.read_pwm(info, 'duty_cycle') == SAFE_NS
+    finally:
+        stop(bridge)

@@ -1,0 +1,229 @@
+"""Two computers: the bridge and the emulated rig in one network namespace, the controller and the
+recorder in another, joined by a veth pair (10.99.0.1/24 <-> 10.99.0.2/24, only these two ends).
+
+Discovery across the link is opted in with ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET (multicast) and
+unicast ROS_STATIC_PEERS (for networks without multicast; checked here with multicast switched off
+on the veth).  The closed loop runs across the link; the encoder-to-command latency (sample taken at
+the bridge -> command received back on the bridge's side) is printed; the link is then taken down
+for 1 s: the servo goes safe within the bridge's watchdog time, the controller holds its safe command,
+and every control step recorded before the cut is in the recorder's file; after the link returns the
+controller leaves its safe hold and the bridge receives active commands again.
+
+Needs root (ip netns); skipped with the reason otherwise.
+"""
+
+import csv
+import json
+import math
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from wdm_hw_bridge.emulator.harness import executable, pick_domain_id, stop
+
+DOMAIN = pick_domain_id()
+ADDR = ('10.99.0.1', '10.99.0.2')          # bridge side, controller side
+TAG = f'{os.getpid() % 100000}'
+NS = (f'wdm{TAG}a', f'wdm{TAG}b')
+VETH = (f'vwdm{TAG}a', f'vwdm{TAG}b')
+PROBE = str(Path(__file__).with_name('netns_probe.py'))
+COMMAND_TIMEOUT_S = 0.1                    # hw_bridge's command_timeout_s (rig default)
+SLEW_DEG_S = 400.0                         # hw_bridge's phi_slew_limit_deg_s (default)
+PERIOD = 1.0 / 61.03
+
+try:
+    CONTROLLER = executable('adaptive_controller', 'wdm_controller')
+    RECORDER = executable('state_recorder', 'wdm_controller')
+    from wdm_core import batch
+    CONFIGS = batch.experiment_files('delta_adaptive')
+    RUN_EMULATED = os.path.join(os.path.dirname(os.path.dirname(executable('hw_bridge'))),
+                                'share', 'wdm_hw_bridge', 'scripts', 'run_emulated.sh')
+except Exception as exc:   # noqa: BLE001 - the controller package is someone else's
+    CONTROLLER = None
+
+
+def sh(*cmd):
+    return subprocess.run(list(cmd), capture_output=True, text=True, timeout=20)
+
+
+@pytest.fixture
+def two_hosts():
+    """The two namespaces and the veth pair; yields a function to run a command on side 0 or 1."""
+    if os.geteuid() != 0:
+        pytest.skip('network namespaces need root (ip netns add)')
+    made = []
+    try:
+        for ns in NS:
+            r = sh('ip', 'netns', 'add', ns)
+            if r.returncode:
+                pytest.skip(f'cannot create a network namespace: {r.stderr.strip()}')
+            made.append(ns)
+        r = sh('ip', 'link', 'add', VETH[0], 'type', 'veth', 'peer', 'name', VETH[1])
+        if r.returncode:
+            pytest.skip(f'cannot create a veth pair: {r.stderr.strip()}')
+        for ns, dev, addr in zip(NS, VETH, ADDR):
+            for cmd in (('ip', 'link', 'set', dev, 'netns', ns),
+                        ('ip', '-n', ns, 'addr', 'add', f'{addr}/24', 'dev', dev),
+                        ('ip', '-n', ns, 'link', 'set', 'lo', 'up'),
+                        ('ip', '-n', ns, 'link', 'set', dev, 'up')):
+                r = sh(*cmd)
+                assert r.returncode == 0, f'{" ".join(cmd)}: {r.stderr}'
+        yield made
+    finally:
+        for ns in made:
+            sh('ip', 'netns', 'del', ns)        # removes the veth pair with it
+
+
+def side_env(side, static_peers=True):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), PYTHONUNBUFFERED='1',
+               ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET')
+    env.pop('ROS_STATIC_PEERS', None)
+    if static_peers:
+        env['ROS_STATIC_PEERS'] = ADDR[1 - side]
+    return env
+
+
+def on(side, cmd, log, static_peers=True):
+    """Start ``cmd`` in namespace ``side`` (0 bridge, 1 controller); stdout+stderr to ``log``."""
+    return subprocess.Popen(['ip', 'netns', 'exec', NS[side], *cmd], env=side_env(side, static_peers),
+                            stdout=open(log, 'w'), stderr=subprocess.STDOUT)
+
+
+def read_lines(path):
+    out = []
+    with open(path) as fh:
+        for line in fh:
+            if line.endswith('\n'):
+                out.append(json.loads(line))
+    return out
+
+
+@pytest.mark.skipif(CONTROLLER is None, reason='wdm_controller not installed')
+@pytest.mark.parametrize('mode', ['multicast', 'unicast'])
+def test_discovery_across_the_link(two_hosts, tmp_path, mode):
+    """SUBNET discovery with multicast; with multicast off on the veth, ROS_STATIC_PEERS alone."""
+    peers = mode == 'unicast'
+    if peers:
+        for ns, dev in zip(NS, VETH):
+            assert sh('ip', '-n', ns, 'link', 'set', dev, 'multicast', 'off').returncode == 0
+    out = tmp_path / 'hello.jsonl'
+    procs = [on(0, [sys.executable, PROBE, '--talk'], tmp_path / 'talk.log', peers),
+             on(1, [sys.executable, PROBE, '--listen', str(out)], tmp_path / 'listen.log', peers)]
+    try:
+        t_end = time.monotonic() + 30.0
+        while time.monotonic() < t_end and not (out.exists() and read_lines(out)):
+            time.sleep(0.1)
+        assert out.exists() and read_lines(out), f'nothing received across the link ({mode})'
+    finally:
+        for p in procs:
+            stop(p)
+
+
+def recorder_rows(path):
+    with open(path, newline='') as fh:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+
+
+@pytest.mark.faults
+@pytest.mark.skipif(CONTROLLER is None, reason='wdm_controller not installed')
+def test_closed_loop_across_two_hosts_and_a_1s_link_cut(two_hosts, tmp_path):
+    hw = tmp_path / 'hw'
+    rec_dir = tmp_path / 'rec'
+    probe_out = tmp_path / 'probe.jsonl'
+    r = subprocess.run(['ip', 'netns', 'exec', NS[0], 'bash', RUN_EMULATED, 'sysfs', '--root', str(hw),
+                        '--test-model', 'delta_wing', '--detach', '--emulator-arg', '--theta0-deg',
+                        '--emulator-arg', '15'], env=side_env(0), capture_output=True, text=True, timeout=90)
+    assert r.returncode == 0, r.stdout + r.stderr
+    procs = []
+    try:
+        procs.append(on(0, [sys.executable, PROBE, str(probe_out)], tmp_path / 'probe.log'))
+        procs.append(on(1, [RECORDER, '--ros-args', '-p', f'out_dir:={rec_dir}'], tmp_path / 'recorder.log'))
+        procs.append(on(1, [CONTROLLER, '--ros-args', '--params-file', CONFIGS[1], '--params-file', CONFIGS[2],
+                            '-p', 'trigger:=timer', '-p', 'use_sim_time:=false'], tmp_path / 'controller.log'))
+        info = json.loads((hw / 'emulator.json').read_text())
+        pwm = os.path.join(info['sysfs_root'], 'class', 'pwm', 'pwmchip0', 'pwm0')
+        safe_ns = '1500000'
+
+        def duty():
+            try:
+                return open(os.path.join(pwm, 'duty_cycle')).read().strip()
+            except OSError:
+                return ''
+
+        def active_cmds(after_ns=0):
+            if not probe_out.exists():
+                return []
+            return [m for m in read_lines(probe_out) if m['kind'] == 'cmd' and m['xi'] is not None
+                    and m['stamp'] > after_ns]
+
+        t_end = time.monotonic() + 45.0
+        while time.monotonic() < t_end and len(active_cmds()) < 61:
+            time.sleep(0.1)
+        assert len(active_cmds()) >= 61, 'the controller never commanded across the link; see ' + str(tmp_path)
+        time.sleep(3.0)                                   # ~3 s of closed loop for the latency figures
+        while abs(int(duty() or safe_ns) - int(safe_ns)) < 20000:   # cut while the servo is away from safe
+            time.sleep(0.005)
+        phi_before = (int(duty()) - int(safe_ns)) / 1000.0 / 636.62      # rad
+        cut_ns = time.time_ns()
+        t_cut = time.monotonic()
+        assert sh('ip', '-n', NS[0], 'link', 'set', VETH[0], 'down').returncode == 0
+        t_safe = None
+        while time.monotonic() - t_cut < 1.0:
+            if t_safe is None and duty() == safe_ns:
+                t_safe = time.monotonic() - t_cut
+            time.sleep(0.001)
+        up_ns = time.time_ns()
+        assert sh('ip', '-n', NS[0], 'link', 'set', VETH[0], 'up').returncode == 0
+        t_up = time.monotonic()
+        t_end = t_up + 20.0
+        while time.monotonic() < t_end and len(active_cmds(up_ns)) < 30:
+            time.sleep(0.1)
+        resumed = active_cmds(up_ns)
+        t_resumed = (resumed[0]['rx'] - up_ns) * 1e-9 if resumed else None
+    finally:
+        for p in reversed(procs):
+            stop(p)
+        subprocess.run(['bash', RUN_EMULATED, 'stop', str(hw)], capture_output=True, timeout=30)
+
+    # latency across the link, before the cut: sample taken (bridge) -> command received (bridge side)
+    msgs = read_lines(probe_out)
+    age = {m['stamp']: m['sample_age'] for m in msgs if m['kind'] == 'state' and m['xi'] is not None}
+    lat = sorted((m['rx'] - m['stamp']) * 1e-9 + age[m['stamp']] for m in msgs
+                 if m['kind'] == 'cmd' and m['stamp'] in age and m['stamp'] < cut_ns)
+    link = sorted((m['rx'] - m['stamp']) * 1e-9 for m in msgs if m['kind'] == 'cmd' and m['stamp'] < cut_ns)
+    print(f'\nencoder-to-command across the link: median {1e3 * statistics.median(lat):.2f} ms, '
+          f'p99 {1e3 * lat[int(0.99 * (len(lat) - 1))]:.2f} ms, max {1e3 * lat[-1]:.2f} ms over {len(lat)} steps; '
+          f'command one-way (step -> bridge side): median {1e3 * statistics.median(link):.2f} ms')
+    print(f'link cut at phi {math.degrees(phi_before):.1f} deg: servo safe after '
+          f'{"never" if t_safe is None else f"{1e3 * t_safe:.0f} ms"}; active commands at the bridge again '
+          f'{"never" if t_resumed is None else f"{t_resumed:.2f} s"} after the link returned')
+    assert lat and statistics.median(lat) < 2 * PERIOD + 0.02
+
+    # the servo went safe within the watchdog time (plus the slew to safe and the bridge's poll)
+    assert t_safe is not None, 'the servo did not go safe while the link was down'
+    assert t_safe < COMMAND_TIMEOUT_S + abs(math.degrees(phi_before)) / SLEW_DEG_S + 0.3
+
+    # the controller held safe while cut off: its commands during the cut are the safe command
+    state = recorder_rows(rec_dir / 'controller_state.csv')
+    cmds = recorder_rows(rec_dir / 'wing_cmd.csv')
+    during = [r for r in state if cut_ns + 0.3e9 < r['stamp_ns'] < up_ns]
+    assert during and all(math.isnan(r['xi']) for r in during), 'the controller did not hold safe during the cut'
+    assert all(r['phi'] == 0.0 for r in cmds if cut_ns + 0.3e9 < r['stamp_ns'] < up_ns)
+
+    # nothing recorded before the cut is lost: one row per control step, no gap, up to the cut
+    before = [r['stamp_ns'] for r in state if r['stamp_ns'] < cut_ns]
+    gaps = [(b - a) * 1e-9 for a, b in zip(before, before[1:])]
+    assert len(before) > 3 * 61 and max(gaps) < 10 * PERIOD, f'largest gap before the cut {max(gaps):.3f} s'
+    assert before[-1] > cut_ns - 0.2e9                 # recorded right up to the cut
+    assert all(b > a for a, b in zip(before, before[1:]))
+
+    # after the link returns the controller leaves its safe hold and the bridge gets active commands
+    # (the resume protocol of issue 10 point 3 is someone else's; this is what holds without it)
+    assert resumed, 'no active command reached the bridge after the link returned'
+    assert any(not math.isnan(r['xi']) for r in state if r['stamp_ns'] > up_ns)
