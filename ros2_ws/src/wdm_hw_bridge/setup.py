@@ -26,6 +26,7 @@ setup(
             'hw_bridge = wdm_hw_bridge.node:main',
             'hw_bridge_ctl = wdm_hw_bridge.ctl:main',
             'emulator = wdm_hw_bridge.emulator.cli:main',
+            'hw_bridge_guard = wdm_hw_bridge.guard:main',
         ],
     },
 )

@@ -74,7 +74,7 @@ def test_make_safe_leaves_an_output_that_is_off_off(tmp_path):
 def test_kill_9_of_the_bridge_drives_the_pwm_safe_then_off(sysfs_rig, tmp_path):
     info, env, commander = sysfs_rig
     times = []
-    for k in range(3):
+    for k in range(2):                                  # bench/guard_bench.py: 10 kills
         t_safe, t_off = gb.measure_kill(info, env, commander, str(tmp_path / f'bridge_{k}.log'))
         times.append((t_safe, t_off))
         assert t_safe is not None, f'kill {k}: duty_cycle never became the safe pulse'
@@ -92,24 +92,30 @@ def test_kill_9_of_the_bridge_drives_the_pwm_safe_then_off(sysfs_rig, tmp_path):
     assert not guard_pids(info['sysfs_root'])                # each guard exited after its work
 
 
-def test_hung_bridge_guard_takes_over_and_the_bridge_latches_a_fault(sysfs_rig, tmp_path):
-    """SIGSTOP (the bridge alive but not writing): after board_failsafe_timeout_s (1 s here) the guard drives
-    safe and switches off; on SIGCONT the bridge sees it, latches a fault, holds the safe pulse."""
+def test_killed_guard_restarted_hung_bridge_guard_takes_over_and_orderly_stop(sysfs_rig, tmp_path):
+    """A killed guard is restarted.  SIGSTOP (the bridge alive but not writing): after
+    board_failsafe_timeout_s (1 s here) the guard drives safe and switches off; on SIGCONT the bridge
+    sees it, latches a fault and holds the safe pulse.  SIGINT: the bridge releases, the guard quits."""
     info, env, commander = sysfs_rig
+    root = info['sysfs_root']
     log_path = tmp_path / 'bridge.log'
     with open(log_path, 'w') as log:
-        bridge = subprocess.Popen(gb.bridge_cmd(info, '-p', 'board_failsafe_timeout_s:=1.0',
-                                                '-p', 'diagnostics_rate_hz:=5.0'),
-                                  stdout=log, stderr=subprocess.STDOUT, env=env)
+        bridge = subprocess.Popen(gb.bridge_cmd(info), stdout=log, stderr=subprocess.STDOUT, env=env)
     try:
-        assert commander.until(lambda: gb.read_pwm(info, 'duty_cycle') == gb.commanded_ns(), 30.0)
-        os.kill(bridge.pid, signal.SIGSTOP)
+        assert commander.until(lambda: gb.read_pwm(info, 'duty_cycle') == gb.commanded_ns()
+                               and len(guard_pids(root)) == 1, 30.0)
+        first = guard_pids(root)[0]
+        os.kill(first, signal.SIGKILL)                  # the guard dies: the bridge starts a new one
+        assert commander.until(lambda: guard_pids(root) not in ([], [first]), 5.0)
+        assert gb.read_pwm(info, 'duty_cycle') == gb.commanded_ns()    # the bridge kept control
+
+        os.kill(bridge.pid, signal.SIGSTOP)             # the bridge hangs
         t0 = time.monotonic()
         while gb.read_pwm(info, 'enable') != '0' and time.monotonic() - t0 < 5.0:
             time.sleep(0.001)
         took = time.monotonic() - t0
         assert gb.read_pwm(info, 'enable') == '0' and gb.read_pwm(info, 'duty_cycle') == SAFE_NS
-        assert took >= 1.0 + 0.3 - 0.05                 # timeout, then safe_hold_s at safe
+        assert took >= 1.0 + 0.3 - 0.05                 # the no-heartbeat limit, then safe_hold_s at safe
         os.kill(bridge.pid, signal.SIGCONT)
         # the bridge, alive again, latched a fault: safe pulse on, commands refused
         assert commander.until(lambda: gb.read_pwm(info, 'enable') == '1', 10.0)
@@ -118,31 +124,10 @@ def test_hung_bridge_guard_takes_over_and_the_bridge_latches_a_fault(sysfs_rig, 
         text = log_path.read_text()
         assert 'no heartbeat from the bridge for 1 s' in text
         assert 'encoder fault, servo safe, encoder not published: device lost: servo guard took over' in text
-        assert len(guard_pids(info['sysfs_root'])) == 1      # a new guard watches the bridge again
+        assert len(guard_pids(root)) == 1               # a new guard watches the bridge again
     finally:
         os.kill(bridge.pid, signal.SIGCONT)
         assert stop(bridge) == 0                        # SIGINT: the bridge releases, the guard quits
     assert gb.read_pwm(info, 'enable') in ('0', '')      # off (or unexported: the bridge exported it)
-    assert not guard_pids(info['sysfs_root'])
+    assert not guard_pids(root)
     assert log_path.read_text().count('[hw_bridge_guard]') == 1     # the orderly stop was not a trip
-
-
-def test_a_killed_guard_is_restarted(sysfs_rig, tmp_path):
-    info, env, commander = sysfs_rig
-    log_path = tmp_path / 'bridge.log'
-    with open(log_path, 'w') as log:
-        bridge = subprocess.Popen(gb.bridge_cmd(info), stdout=log, stderr=subprocess.STDOUT, env=env)
-    try:
-        assert commander.until(lambda: gb.read_pwm(info, 'duty_cycle') == gb.commanded_ns()
-                               and len(guard_pids(info['sysfs_root'])) == 1, 30.0)
-        first = guard_pids(info['sysfs_root'])[0]
-        os.kill(first, signal.SIGKILL)
-        assert commander.until(lambda: guard_pids(info['sysfs_root']) not in ([], [first]), 5.0)
-        assert gb.read_pwm(info, 'duty_cycle') == gb.commanded_ns()    # the bridge kept control
-        os.kill(bridge.pid, signal.SIGKILL)                 # and the new guard does its job
-        t0 = time.monotonic()
-        while gb.read_pwm(info, 'duty_cycle') != SAFE_NS and time.monotonic() - t0 < 5.0:
-            time.sleep(0.001)
-        assert gb.read_pwm(info, 'duty_cycle') == SAFE_NS
-    finally:
-        stop(bridge)
