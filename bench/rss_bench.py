@@ -68,6 +68,8 @@ def run_one(rate_hz: float, duration_s: float, warmup_s: float, sample_s: float,
         out[name] = {'rss_start_mb': round(start_mb, 2), 'rss_end_mb': round(end_mb, 2),
                      'growth_mb': round(end_mb - start_mb, 2), 'rss_max_mb': round(max(v for _, v in s) / 1024.0, 2),
                      'span_s': s[-1][0] - s[0][0], 'samples_kb': s}
+        late = [v for t, v in s if t >= 60.0]             # a first-minute step is warm-up (queues filling)
+        out[name]['growth_after_60s_mb'] = round((late[-1] - late[0]) / 1024.0, 2) if len(late) > 1 else None
     return out
 
 
@@ -90,8 +92,9 @@ def main(argv=None) -> int:
             r = run[name]
             verdict = 'ok' if r['growth_mb'] < TARGET_MB else 'OVER TARGET'
             ok &= r['growth_mb'] < TARGET_MB
+            late = '' if r['growth_after_60s_mb'] is None else f'; from 60 s on {r["growth_after_60s_mb"]:+.2f} MB'
             print(f'  plant {rate:7g} Hz  {name:20s} RSS {r["rss_start_mb"]:7.2f} -> {r["rss_end_mb"]:7.2f} MB '
-                  f'over {r["span_s"]:.0f} s: {r["growth_mb"]:+.2f} MB ({verdict}, target < {TARGET_MB:g} MB)',
+                  f'over {r["span_s"]:.0f} s: {r["growth_mb"]:+.2f} MB ({verdict}, target < {TARGET_MB:g} MB){late}',
                   flush=True)
         if args.json:
             Path(args.json).write_text(json.dumps(res, indent=1))

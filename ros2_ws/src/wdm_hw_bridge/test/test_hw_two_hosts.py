@@ -104,8 +104,10 @@ def read_lines(path):
     return out
 
 
-@pytest.mark.skipif(CONTROLLER is None, reason='wdm_controller not installed')
-@pytest.mark.parametrize('mode', ['multicast', 'unicast'])
+@pytest.mark.parametrize('mode', [
+    pytest.param('multicast', marks=pytest.mark.skipif(not os.environ.get('WDM_SLOW_TESTS'),
+                                                      reason='optional (8 s): run with WDM_SLOW_TESTS=1')),
+    'unicast'])
 def test_discovery_across_the_link(two_hosts, tmp_path, mode):
     """SUBNET discovery with multicast; with multicast off on the veth, ROS_STATIC_PEERS alone."""
     peers = mode == 'unicast'
