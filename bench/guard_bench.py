@@ -94,11 +94,13 @@ def commanded_ns(phi=PHI_CMD):
     return str(int(round((SAFE_US + US_PER_RAD * phi) * 1000.0)))
 
 
-def measure_kill(info, env, commander, log_path, timeout_s=5.0):
-    """Start a bridge, bring the PWM to the commanded pulse, kill -9 it; return
-    (s to duty_cycle = safe, s to enable = 0), both None when not reached within ``timeout_s``."""
+def measure_kill(info, env, commander, log_path, timeout_s=5.0, group=False):
+    """Start a bridge, bring the PWM to the commanded pulse, kill -9 it (``group``: its whole process
+    group, as a terminal or a service manager would); return (s to duty_cycle = safe, s to enable = 0),
+    both None when not reached within ``timeout_s``."""
     with open(log_path, 'w') as log:
-        bridge = subprocess.Popen(bridge_cmd(info), stdout=log, stderr=subprocess.STDOUT, env=env)
+        bridge = subprocess.Popen(bridge_cmd(info), stdout=log, stderr=subprocess.STDOUT, env=env,
+                                  start_new_session=group)
     try:
         at_cmd = commander.until(lambda: read_pwm(info, 'duty_cycle') == commanded_ns()
                                  and read_pwm(info, 'enable') == '1', 30.0)
@@ -107,7 +109,10 @@ def measure_kill(info, env, commander, log_path, timeout_s=5.0):
         time.sleep(0.05)
         safe_ns = str(int(round(SAFE_US * 1000.0)))
         t0 = time.monotonic()
-        os.kill(bridge.pid, signal.SIGKILL)
+        if group:
+            os.killpg(bridge.pid, signal.SIGKILL)
+        else:
+            os.kill(bridge.pid, signal.SIGKILL)
         t_safe = t_off = t_gone = None
         while time.monotonic() - t0 < timeout_s and t_off is None:
             now = time.monotonic() - t0

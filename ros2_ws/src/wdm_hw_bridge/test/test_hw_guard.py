@@ -71,11 +71,47 @@ def test_make_safe_leaves_an_output_that_is_off_off(tmp_path):
     assert (tmp_path / 'duty_cycle').read_text() == '1500000' and (tmp_path / 'enable').read_text() == '0'
 
 
+def sig_ignored(pid):
+    """The ignored-signals mask of ``pid`` (SigIgn in /proc/<pid>/status)."""
+    with open(f'/proc/{pid}/status') as fh:
+        for line in fh:
+            if line.startswith('SigIgn:'):
+                return int(line.split()[1], 16)
+    return 0
+
+
+def test_guard_ignores_interrupt_signals_and_acts_on_a_closed_pipe(tmp_path):
+    (tmp_path / 'enable').write_text('1')
+    (tmp_path / 'duty_cycle').write_text('1722000')
+    read_fd, write_fd = os.pipe()
+    proc = subprocess.Popen([sys.executable, '-m', 'wdm_hw_bridge.guard', '--fd', str(read_fd), '--pwm',
+                             str(tmp_path), '--safe-duty-ns', '1500000', '--timeout-s', '30', '--hold-s', '0.1'],
+                            pass_fds=(read_fd,), stderr=subprocess.PIPE, text=True)
+    os.close(read_fd)
+    try:
+        os.write(write_fd, guard.HEARTBEAT)
+        wanted = (1 << (signal.SIGINT - 1)) | (1 << (signal.SIGTERM - 1)) | (1 << (signal.SIGHUP - 1))
+        t_end = time.monotonic() + 30.0                  # until the kernel says the three are ignored
+        while not sig_ignored(proc.pid) & wanted == wanted and time.monotonic() < t_end:
+            time.sleep(0.01)
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            proc.send_signal(sig)
+        time.sleep(0.3)
+        assert proc.poll() is None, 'the guard died of a signal the bridge handles'
+        assert (tmp_path / 'duty_cycle').read_text() == '1722000'
+    finally:
+        os.close(write_fd)                               # what the kernel does when the bridge dies
+    assert proc.wait(timeout=10) == guard.EXIT_TRIPPED
+    assert (tmp_path / 'duty_cycle').read_text() == '1500000' and (tmp_path / 'enable').read_text() == '0'
+    assert 'bridge process gone (heartbeat pipe closed)' in proc.stderr.read()
+
+
 def test_kill_9_of_the_bridge_drives_the_pwm_safe_then_off(sysfs_rig, tmp_path):
     info, env, commander = sysfs_rig
     times = []
     for k in range(2):                                  # bench/guard_bench.py: 10 kills
-        t_safe, t_off = gb.measure_kill(info, env, commander, str(tmp_path / f'bridge_{k}.log'))
+        # the second kill: SIGKILL to the bridge's whole process group (the guard has its own session)
+        t_safe, t_off = gb.measure_kill(info, env, commander, str(tmp_path / f'bridge_{k}.log'), group=k == 1)
         times.append((t_safe, t_off))
         assert t_safe is not None, f'kill {k}: duty_cycle never became the safe pulse'
         assert t_off is not None, f'kill {k}: the output was never switched off'

@@ -21,8 +21,8 @@ PARAMS: Tuple[Tuple[str, Any, str, Optional[float], Optional[float]], ...] = (
     ('serial_port', '/dev/ttyACM0', 'serial device of the board (a udev or emulator symlink is fine)', None, None),
     ('serial_baud', 115200, 'baud rate (USB CDC boards ignore it)', 1200, 4000000),
     ('encoder_period_us', 4000, 'period of the board encoder stream, us', 250, 100000),
-    ('board_failsafe_timeout_s', 0.25, 'board drives the safe pulse after this long without host frames, s',
-     0.02, 10.0),
+    ('board_failsafe_timeout_s', 0.25, 'board (serial) or guard process (sysfs) drives the safe pulse after this '
+     'long without host frames / servo writes, s', 0.02, 10.0),
     ('heartbeat_period_s', 0.05, 'host heartbeat period to the board, s', 0.005, 1.0),
     ('link_timeout_s', 0.5, 'no frame from the board for this long = link lost, s', 0.05, 10.0),
     ('reconnect_period_s', 1.0, 'retry period for reopening a lost device, s', 0.05, 60.0),
