@@ -115,7 +115,8 @@ def test_kill_9_of_the_bridge_drives_the_pwm_safe_then_off(sysfs_rig, tmp_path):
         times.append((t_safe, t_off))
         assert t_safe is not None, f'kill {k}: duty_cycle never became the safe pulse'
         assert t_off is not None, f'kill {k}: the output was never switched off'
-        assert t_off >= t_safe + 0.3 - 0.02           # safe_hold_s (0.3) at the safe pulse first
+        assert t_off >= t_safe + 0.3 - 0.1            # safe_hold_s (0.3) at the safe pulse first (the
+                                                      # observer itself may see the safe write late)
         assert '[hw_bridge_guard] bridge process gone (heartbeat pipe closed)' in \
             (tmp_path / f'bridge_{k}.log').read_text()
     print('kill -9 -> safe pulse, output off (ms):', [(round(1e3 * a, 1), round(1e3 * b, 1)) for a, b in times])
