@@ -27,6 +27,7 @@ from ..mapping import ServoMap, unwrap_delta
 from .base import Backend, BackendError, EncoderSample, PollResult
 
 QUADRATURE_X4 = 'quadrature x4'
+GUARD_RETRY_S = 1.0     # a guard that exits at once (e.g. cannot start) is restarted at most this often, s
 
 
 def _read(path: str) -> str:
@@ -148,6 +149,7 @@ class SysfsBackend(Backend):
         self._guard: Optional[Guard] = None
         self._guard_report = ''          # a trip not yet reported by poll (the output stays off until then)
         self._guard_messages = []
+        self._guard_started: Optional[float] = None     # host monotonic s of the last guard start
         self._stats.update(guard_starts=0, guard_trips=0, guard_lost=0)
 
     def open(self, now: float) -> None:
@@ -235,10 +237,12 @@ class SysfsBackend(Backend):
                     self._enabled = False
                 self._stop_guard()
                 return
-            if self._guard is None:
+            if self._guard is None and (self._guard_started is None or now - self._guard_started >= GUARD_RETRY_S):
                 self._guard = Guard(self._pwm, self._safe_duty_ns, self._guard_timeout_s, self._hold_s)
+                self._guard_started = now
                 self._stats['guard_starts'] += 1
-            self._guard.heartbeat()
+            if self._guard is not None:
+                self._guard.heartbeat()
             duty = int(round(pulse_us * 1000.0))
             if duty != self._duty_ns:
                 _write(os.path.join(self._pwm, 'duty_cycle'), str(duty))
