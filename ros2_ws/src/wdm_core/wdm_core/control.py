@@ -35,10 +35,15 @@ from typing import Any, Optional
 from wdm_core import model
 from wdm_core.errors import ConfigError
 from wdm_core.estimator import DEFAULT_CUTOFF_HZ, DEFAULT_PERIOD, Estimator
+from wdm_core.input_guard import GUARD_PARAM_DEFAULTS
 from wdm_core.params import PlantParams
 from wdm_core.trajectory import Trajectory
 
 N_BETA = 4
+#: Declared ranges of the estimates (the node's parameters inertia_ratio0 and beta_bound use the same):
+#: a warm-start file or beta0 outside them is refused.
+INERTIA_RATIO_RANGE = (1e-3, 100.0)
+BETA_LIMIT = 1e3   # N*m, |beta_i| <= BETA_LIMIT
 
 
 # ----------------------------------------------------------------------------- SPR check
@@ -147,8 +152,8 @@ class ControllerConfig:
             raise ConfigError('saturation_policy', f"must be 'skip' or 'update', got {self.saturation_policy!r}")
         if not self.phi_min < self.phi_max:
             raise ConfigError('phi_max', f'must exceed phi_min ({self.phi_min} rad), got {self.phi_max}')
-        if len(self.beta0) != N_BETA or not all(math.isfinite(b) for b in self.beta0):
-            raise ConfigError('beta0', f'must be {N_BETA} finite numbers (N*m), got {self.beta0!r}')
+        if len(self.beta0) != N_BETA or not all(math.isfinite(b) and abs(b) <= BETA_LIMIT for b in self.beta0):
+            raise ConfigError('beta0', f'must be {N_BETA} finite numbers (N*m) within +-{BETA_LIMIT:g}, got {self.beta0!r}')
         if len(self.gain_weights) != N_BETA or not all(math.isfinite(w) and w > 0 for w in self.gain_weights):
             raise ConfigError('gain_weights', f'must be {N_BETA} positive numbers, got {self.gain_weights!r}')
         if self.inertia_ratio0 <= 0.0:
@@ -259,8 +264,7 @@ class AdaptiveController:
             ratio = float(data['inertia_ratio'])
         except (KeyError, TypeError, ValueError) as exc:
             raise ConfigError(source, f'needs beta (4 numbers) and inertia_ratio: {exc}') from None
-        if len(beta) != N_BETA or not all(math.isfinite(b) for b in beta) or not (math.isfinite(ratio) and ratio > 0):
-            raise ConfigError(source, f'beta must be 4 finite numbers and inertia_ratio > 0, got {beta}, {ratio}')
+        check_estimates(self.config, beta, ratio, source)
         self.beta = beta
         self.inertia_ratio = ratio
 
@@ -314,6 +318,22 @@ class AdaptiveController:
             self.inertia_ratio = 1e-3
 
 
+def check_estimates(config: ControllerConfig, beta: list[float], ratio: float, source: str = 'estimates') -> None:
+    """ConfigError(source) unless beta (N*m, 4 values) and the inertia ratio lie in the parameters' ranges:
+    |beta_i| <= BETA_LIMIT, ratio in INERTIA_RATIO_RANGE, and with projection on, inside its bounds too."""
+    lo, hi = INERTIA_RATIO_RANGE
+    if len(beta) != N_BETA or not all(math.isfinite(b) and abs(b) <= BETA_LIMIT for b in beta):
+        raise ConfigError(source, f'beta must be {N_BETA} finite numbers within +-{BETA_LIMIT:g} N*m '
+                          f'(the range of beta0), got {beta}')
+    if not (math.isfinite(ratio) and lo <= ratio <= hi):
+        raise ConfigError(source, f'inertia_ratio must be in [{lo:g}, {hi:g}] (the range of inertia_ratio0), got {ratio}')
+    if config.projection and (any(abs(b) > config.beta_bound for b in beta)
+                              or not config.inertia_ratio_min <= ratio <= config.inertia_ratio_max):
+        raise ConfigError(source, f'with projection on, |beta_i| <= beta_bound ({config.beta_bound:g} N*m) and '
+                          f'inertia_ratio in [{config.inertia_ratio_min:g}, {config.inertia_ratio_max:g}], '
+                          f'got {beta}, {ratio}')
+
+
 def with_overrides(config: ControllerConfig, **changes: Any) -> ControllerConfig:
     """A copy of config with fields changed (SI units)."""
     return replace(config, **changes)
@@ -358,6 +378,8 @@ PARAM_DEFAULTS: dict[str, Any] = {
     'estimates_file': '',
     'safe_phi_deg': 0.0,
     'stale_periods': 3.0,
+    'estimates_file_required': False,   # a missing/unreadable estimates_file: False = warn, cold start; True = refuse
+    **GUARD_PARAM_DEFAULTS,             # node only: input guard and fault/resume protocol (wdm_core.input_guard)
 }
 
 
@@ -373,6 +395,7 @@ class ControllerSettings:
     estimates_file: str       # '' = none; warm start from it when it exists
     safe_phi: float           # rad, held while the encoder is stale
     stale_periods: float      # periods after which a sample counts as stale
+    estimates_file_required: bool = False   # missing/unreadable estimates_file refuses start-up
 
     def make_controller(self) -> 'AdaptiveController':
         """A fresh AdaptiveController (known terms loaded, trajectory preset built, warm start applied)."""
@@ -382,10 +405,18 @@ class ControllerSettings:
         except ConfigError as exc:
             raise ConfigError('known_terms', f'{self.known_terms!r}: {exc.message}') from None
         controller = AdaptiveController(self.config, known, Trajectory.preset(self.trajectory))
+        controller.start_note = 'cold start (no estimates_file set)'
         if self.estimates_file:
-            import os
-            if os.path.isfile(self.estimates_file):
-                controller.load_estimates(load_estimates_yaml(self.estimates_file), 'estimates_file')
+            try:
+                data = load_estimates_yaml(self.estimates_file)
+            except ConfigError as exc:
+                if self.estimates_file_required:
+                    raise ConfigError('estimates_file', exc.message + ' (estimates_file_required is true)') from None
+                controller.start_note = (f'cold start: estimates_file unusable ({exc.message}); using beta0 and '
+                                         'inertia_ratio0 (set estimates_file_required: true to refuse instead)')
+            else:
+                controller.load_estimates(data, 'estimates_file')
+                controller.start_note = f'warm start from {self.estimates_file}'
         return controller
 
 
@@ -434,13 +465,17 @@ def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
         ros_name = {'deadband': 'deadband_deg', 'phi_min': 'phi_min_deg', 'phi_max': 'phi_max_deg',
                     'period': 'rate_hz'}.get(exc.param, exc.param)
         raise ConfigError(ros_name, exc.message) from None
+    if not float(v['phi_min_deg']) <= float(v['safe_phi_deg']) <= float(v['phi_max_deg']):
+        raise ConfigError('safe_phi_deg', f"{v['safe_phi_deg']:g} deg lies outside the travel [phi_min_deg, "
+                          f"phi_max_deg] = [{v['phi_min_deg']:g}, {v['phi_max_deg']:g}] deg; choose a value inside")
     Estimator(config.period, config.cutoff_hz)  # cutoff vs Nyquist
     Trajectory.preset(str(v['trajectory']))  # an unknown preset raises ConfigError('trajectory', ...)
     return ControllerSettings(config=config, known_terms=str(v['known_terms']), trajectory=str(v['trajectory']),
                               trigger=str(v['trigger']), rate_hz=float(v['rate_hz']),
                               estimates_file=str(v['estimates_file']),
                               safe_phi=math.radians(float(v['safe_phi_deg'])),
-                              stale_periods=float(v['stale_periods']))
+                              stale_periods=float(v['stale_periods']),
+                              estimates_file_required=bool(v['estimates_file_required']))
 
 
 def load_params_yaml(path: str, node_name: str = 'adaptive_controller') -> dict[str, Any]:

@@ -21,3 +21,23 @@ float64 phi_cmd
 uint32 maneuver_cycle
 # Age of the encoder sample used in this step, s.
 float64 sample_age
+# Input guard and fault/resume protocol (wdm_core/input_guard.py, wdm_core/resume.py).
+# Encoder samples rejected since start (non-finite, outside [theta_min_deg, theta_max_deg], a jump
+# faster than max_theta_rate_deg_s, a stamp in the future, or marked fault by the source).
+uint32 rejected_samples
+# Why the command is the safe hold (HOLD_NONE while controlling).
+uint8 hold_reason
+uint8 HOLD_NONE=0
+uint8 HOLD_NO_SAMPLE=1
+uint8 HOLD_STALE=2
+uint8 HOLD_FUTURE_STAMP=3
+uint8 HOLD_REJECTED=4
+uint8 HOLD_SOURCE_FAULT=5
+uint8 HOLD_STEP_ERROR=6
+uint8 HOLD_RECOVERING=7
+# Fault/resume phase: RUN (controlling, adapting if enabled), HOLD (safe command, adaptation frozen),
+# RAMP (blending from the held angle back onto the maneuver, adaptation still frozen).
+uint8 resume_phase
+uint8 PHASE_RUN=0
+uint8 PHASE_HOLD=1
+uint8 PHASE_RAMP=2

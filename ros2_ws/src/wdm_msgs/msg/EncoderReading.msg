@@ -7,3 +7,5 @@ int64 counts
 float64 angle
 # Encoder resolution in counts per revolution (2048 on the paper's rig).
 uint32 counts_per_rev
+# True while the source reports a fault (e-stop, encoder fault, link loss): not valid for control or adaptation.
+bool fault

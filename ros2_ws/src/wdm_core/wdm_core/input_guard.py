@@ -1,0 +1,156 @@
+"""The controller's input guard: which encoder samples may enter the estimator (pure Python, no clock).
+
+Every received sample is checked before it can reach the estimator (:meth:`InputGuard.check`):
+
+- the source marks it as taken during a fault (``EncoderReading.fault``: e-stop, encoder fault, link loss);
+- the angle is not finite (NaN, inf) or outside the plausible pitch range [theta_min, theta_max];
+- it moved faster than ``max_rate`` from the previous plausible sample (a jump);
+- (timer trigger) its stamp lies more than ``max_future`` ahead of the controller's clock.
+
+A rejected sample is counted (per reason) and makes the controller hold its safe command
+(wdm_core/resume.py) until enough good samples have restarted the estimator.
+
+Freshness (:meth:`InputGuard.freshness`) uses two clocks, so that neither alone can fool it: the
+sample's age on the ROS clock (now - stamp) and its age on the host's monotonic clock since it was
+received.  The larger counts; a negative stamp age beyond ``max_future`` (a stamp from the future,
+or the controller's clock stepped backwards) is invalid.  Angles in rad, rates in rad/s, times in s.
+"""
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass
+from typing import Any, Optional
+
+from wdm_core.errors import ConfigError
+
+# Hold reasons (the same numbers as the wdm_msgs/ControllerState HOLD_* constants).
+HOLD_NONE = 0
+HOLD_NO_SAMPLE = 1
+HOLD_STALE = 2
+HOLD_FUTURE_STAMP = 3
+HOLD_REJECTED = 4
+HOLD_SOURCE_FAULT = 5
+HOLD_STEP_ERROR = 6
+HOLD_RECOVERING = 7
+
+HOLD_NAMES = {HOLD_NONE: 'none', HOLD_NO_SAMPLE: 'no encoder sample yet', HOLD_STALE: 'encoder sample stale',
+              HOLD_FUTURE_STAMP: 'encoder stamp in the future', HOLD_REJECTED: 'implausible encoder sample',
+              HOLD_SOURCE_FAULT: 'source reports a fault', HOLD_STEP_ERROR: 'control step failed',
+              HOLD_RECOVERING: 'collecting good samples to resume'}
+
+#: Defaults of the guard's node parameters (ROS names; merged into wdm_core.control.PARAM_DEFAULTS).
+GUARD_PARAM_DEFAULTS: dict[str, Any] = {
+    'theta_min_deg': -90.0,          # plausible pitch range, deg
+    'theta_max_deg': 90.0,
+    'max_theta_rate_deg_s': 1000.0,  # a faster change between two samples is a jump, deg/s (bridge: 1000)
+    'max_future_s': 0.05,            # a stamp further ahead of the controller's clock is invalid, s
+    'resume_samples': 10,            # consecutive good samples before resuming after a hold
+    'resume_ramp_s': 1.5,            # blend from the held angle back onto the maneuver, s
+    'fault_rollback_s': 1.5,         # on a hold, estimates go back to their value this long before, s
+}
+
+
+@dataclass(frozen=True)
+class GuardConfig:
+    """Input guard settings: angles rad, rate rad/s, times s."""
+
+    theta_min: float = math.radians(-90.0)
+    theta_max: float = math.radians(90.0)
+    max_rate: float = math.radians(1000.0)
+    stale_age: float = 3.0 / 61.03         # s; older (on either clock) = stale
+    max_future: float = 0.05               # s
+    min_dt: float = 0.5 / 61.03            # s; floor of the time between samples in the jump test
+
+    def validate(self) -> None:
+        """Raise ConfigError naming the first invalid field (ROS parameter names)."""
+        for name, value in (('theta_min_deg', self.theta_min), ('theta_max_deg', self.theta_max),
+                            ('max_theta_rate_deg_s', self.max_rate), ('stale_periods', self.stale_age),
+                            ('max_future_s', self.max_future)):
+            if not math.isfinite(value):
+                raise ConfigError(name, f'must be finite, got {value!r}')
+        if not self.theta_min < self.theta_max:
+            raise ConfigError('theta_max_deg', f'must exceed theta_min_deg ({math.degrees(self.theta_min):g} deg), '
+                              f'got {math.degrees(self.theta_max):g} deg')
+        if self.max_rate <= 0.0 or self.stale_age <= 0.0 or self.max_future < 0.0 or self.min_dt <= 0.0:
+            raise ConfigError('max_theta_rate_deg_s', 'max_theta_rate_deg_s, stale age and min_dt must be > 0 and '
+                              'max_future_s >= 0')
+
+
+class InputGuard:
+    """Checks encoder samples; counts rejections (``rejected``, ``reasons``)."""
+
+    def __init__(self, cfg: GuardConfig) -> None:
+        cfg.validate()
+        self.cfg = cfg
+        self.rejected = 0
+        self.reasons: Counter = Counter()
+        self.last_reason = ''
+        self._prev: Optional[tuple[float, float, float]] = None   # (theta rad, stamp s, receipt s) plausible
+
+    def check(self, theta: float, stamp: float, receipt: float, now: Optional[float] = None,
+              fault: bool = False) -> int:
+        """HOLD_NONE if the sample may enter the estimator, else the hold reason (and it is counted).
+
+        theta (rad); stamp (s, ROS clock); receipt (s, host monotonic clock when received); now (s, the
+        controller's ROS clock at receipt, or None to skip the future-stamp test: trigger 'sample');
+        fault: the source's fault mark.
+        """
+        cfg = self.cfg
+        reason, detail = HOLD_NONE, ''
+        theta = float(theta)
+        if fault:
+            reason, detail = HOLD_SOURCE_FAULT, 'sample marked fault by its source'
+        elif not math.isfinite(theta):
+            reason, detail = HOLD_REJECTED, f'angle not finite ({theta!r})'
+        elif not cfg.theta_min <= theta <= cfg.theta_max:
+            reason, detail = HOLD_REJECTED, (f'angle {math.degrees(theta):.4g} deg outside [{math.degrees(cfg.theta_min):g}, '
+                                             f'{math.degrees(cfg.theta_max):g}] deg (theta_min_deg, theta_max_deg)')
+        elif not math.isfinite(stamp) or (now is not None and stamp - now > cfg.max_future):
+            reason, detail = HOLD_FUTURE_STAMP, (f'stamp {stamp - now:.3f} s ahead of the clock (max_future_s '
+                                                 f'{cfg.max_future:g})' if math.isfinite(stamp) else 'stamp not finite')
+        elif self._prev is not None:
+            p_theta, p_stamp, p_receipt = self._prev
+            dt = max(receipt - p_receipt, stamp - p_stamp, cfg.min_dt)
+            if abs(theta - p_theta) > cfg.max_rate * dt:
+                reason, detail = HOLD_REJECTED, (f'jump of {math.degrees(theta - p_theta):.4g} deg in {dt * 1e3:.1f} ms '
+                                                 f'(max_theta_rate_deg_s {math.degrees(cfg.max_rate):g})')
+        if not fault and math.isfinite(theta) and cfg.theta_min <= theta <= cfg.theta_max and math.isfinite(stamp):
+            # the reference of the next jump test: a plausible angle, even one rejected as a jump, so that a
+            # real shift (a re-zero) is rejected once, not forever; a single glitch costs at most two samples
+            self._prev = (theta, stamp, receipt)
+        if reason != HOLD_NONE:
+            self.rejected += 1
+            self.reasons[HOLD_NAMES[reason] if reason != HOLD_REJECTED else detail.split(' ')[0]] += 1
+            self.last_reason = detail
+        return reason
+
+    def freshness(self, stamp: Optional[float], receipt: Optional[float], now: float,
+                  now_mono: float) -> tuple[int, float]:
+        """(hold reason or HOLD_NONE, age s) of the newest accepted sample at controller time ``now`` (s, ROS
+        clock) and ``now_mono`` (s, monotonic); ``stamp``/``receipt`` None = no sample yet (age inf)."""
+        if stamp is None or receipt is None:
+            return HOLD_NO_SAMPLE, math.inf
+        age_stamp = now - stamp
+        age = max(age_stamp, now_mono - receipt)
+        if age_stamp < -self.cfg.max_future:
+            return HOLD_FUTURE_STAMP, age_stamp
+        if age > self.cfg.stale_age:
+            return HOLD_STALE, age
+        return HOLD_NONE, age
+
+
+def guard_config_from_params(values: dict[str, Any], period: float, stale_periods: float) -> GuardConfig:
+    """GuardConfig from node parameter values (``GUARD_PARAM_DEFAULTS`` names; degrees in ``_deg`` keys),
+    control period (s) and stale_periods; ConfigError naming a bad parameter."""
+    v = {**GUARD_PARAM_DEFAULTS, **{k: values[k] for k in GUARD_PARAM_DEFAULTS if k in values}}
+    try:
+        cfg = GuardConfig(theta_min=math.radians(float(v['theta_min_deg'])),
+                          theta_max=math.radians(float(v['theta_max_deg'])),
+                          max_rate=math.radians(float(v['max_theta_rate_deg_s'])),
+                          stale_age=float(stale_periods) * float(period), max_future=float(v['max_future_s']),
+                          min_dt=0.5 * float(period))
+    except (TypeError, ValueError) as exc:
+        raise ConfigError('theta_min_deg', f'guard parameters must be numbers: {exc}') from None
+    cfg.validate()
+    return cfg

@@ -1,0 +1,210 @@
+"""Fault-and-resume protocol of the adaptive controller (pure Python, no clock: times passed in, s).
+
+:class:`FaultResume` wraps a :class:`wdm_core.control.AdaptiveController`:
+
+- ``hold(t, reason)``: the step cannot run (stale or future sample, rejected sample, the source's fault
+  mark, a failed step).  The command is the safe phi.  On entering the hold: adaptation is frozen, the
+  estimates go back to their value ``rollback_s`` earlier (undoing what a fault the source detects only
+  after a window, e.g. a frozen encoder after ``frozen_window_s``, fed into them), and the estimator is
+  reset.  Every hold restarts the count of good samples.
+- ``step(t, theta, new_sample)`` while holding: a good sample feeds the restarted estimator; after
+  ``resume_samples`` consecutive ones (the estimator's history full, its rates settled) the controller
+  resumes with a ramp: the reference blends from the angle it holds at onto the running maneuver over
+  ``ramp_s`` with the quintic smoothstep (theta_d, theta_d_dot, theta_d_ddot continuous), adaptation
+  still frozen.  When the ramp ends, adaptation is what the operator last set (``set_adapting``).
+- A step that raises ArithmeticError/ValueError or gives a non-finite command or estimate is a hold
+  (HOLD_STEP_ERROR) and the estimates go back as above; nothing can leave a NaN behind.
+
+The maneuver clock keeps running through a hold (the ramp joins the maneuver where it is by then).
+Before the first control step nothing is a fault: the first good sample starts the controller directly.
+Angles rad, times s, beta N*m.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Any, Optional
+
+from wdm_core.errors import ConfigError
+from wdm_core.input_guard import HOLD_NONE, HOLD_RECOVERING, HOLD_STEP_ERROR
+
+PHASE_RUN = 0
+PHASE_HOLD = 1
+PHASE_RAMP = 2
+
+
+@dataclass(frozen=True)
+class ResumeConfig:
+    """resume_samples (count), ramp_s (s), rollback_s (s), period (s, the control period)."""
+
+    resume_samples: int = 10
+    ramp_s: float = 1.5
+    rollback_s: float = 1.5
+    period: float = 1.0 / 61.03
+
+    def validate(self) -> None:
+        if not (isinstance(self.resume_samples, int) and 5 <= self.resume_samples <= 100000):
+            raise ConfigError('resume_samples', f'must be an integer >= 5 (the estimator uses 5 samples), '
+                              f'got {self.resume_samples!r}')
+        for name in ('ramp_s', 'rollback_s'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 <= value <= 60.0):
+                raise ConfigError(name, f'must be in [0, 60] s, got {value!r}')
+
+
+def _smoothstep(x: float) -> tuple[float, float, float]:
+    """6x^5 - 15x^4 + 10x^3 and its first two derivatives in x, clamped to [0, 1] (dimensionless)."""
+    if x <= 0.0:
+        return 0.0, 0.0, 0.0
+    if x >= 1.0:
+        return 1.0, 0.0, 0.0
+    return (x ** 3 * (10.0 - 15.0 * x + 6.0 * x * x), 30.0 * x * x * (1.0 - x) ** 2,
+            60.0 * x * (1.0 - x) * (1.0 - 2.0 * x))
+
+
+class RampedTrajectory:
+    """A trajectory (``evaluate``/``cycle``) with an optional blend from a held angle onto it."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.params = getattr(inner, 'params', None)
+        self._blend: Optional[tuple[float, float, float]] = None   # (t0 s, t1 s, theta_hold rad)
+
+    def start_ramp(self, t0: float, duration: float, theta_hold: float) -> None:
+        """Blend from theta_hold (rad) at t0 (s) onto the trajectory at t0 + duration (s)."""
+        self._blend = (t0, t0 + duration, theta_hold) if duration > 0.0 else None
+
+    def cycle(self, t: float) -> int:
+        return self.inner.cycle(t)
+
+    def evaluate(self, t: float) -> tuple[float, float, float]:
+        """theta_d (rad), theta_d_dot (rad/s), theta_d_ddot (rad/s^2) at t (s)."""
+        d, d_dot, d_ddot = self.inner.evaluate(t)
+        if self._blend is None:
+            return d, d_dot, d_ddot
+        t0, t1, hold = self._blend
+        if t >= t1:
+            self._blend = None
+            return d, d_dot, d_ddot
+        span = t1 - t0
+        s, ds, dds = _smoothstep((t - t0) / span)
+        ds, dds = ds / span, dds / span ** 2
+        diff = d - hold
+        return hold + s * diff, ds * diff + s * d_dot, dds * diff + 2.0 * ds * d_dot + s * d_ddot
+
+    def __getattr__(self, name: str) -> Any:     # peaks(), check_rig_limits(), ... of the inner trajectory
+        if name == 'inner':
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One step of the protocol: ``result`` (a control StepResult) or None = send the safe phi;
+    ``reason`` (HOLD_*), ``phase`` (PHASE_*), ``detail`` (text for the log)."""
+
+    result: Any
+    reason: int
+    phase: int
+    detail: str = ''
+
+
+class FaultResume:
+    """The fault/hold/resume state machine around an AdaptiveController (see the module docstring)."""
+
+    def __init__(self, controller: Any, cfg: ResumeConfig) -> None:
+        cfg.validate()
+        self.controller = controller
+        self.cfg = cfg
+        if not isinstance(controller.trajectory, RampedTrajectory):
+            controller.trajectory = RampedTrajectory(controller.trajectory)
+        self.trajectory: RampedTrajectory = controller.trajectory
+        self.user_adapting = bool(controller.adapting)
+        self.phase = PHASE_RUN
+        self.reason = HOLD_NONE
+        self.started = False
+        self.good = 0
+        self.holds = 0
+        self.ramp_end = -math.inf
+        self._history: deque = deque(maxlen=max(1, int(math.ceil(cfg.rollback_s / cfg.period)) + 1))
+
+    # -- operator
+    def set_adapting(self, flag: bool) -> None:
+        """Adaptation on/off as the operator wants it; applied at once unless holding or ramping."""
+        self.user_adapting = bool(flag)
+        if self.phase == PHASE_RUN:
+            self.controller.adapting = self.user_adapting
+
+    def reset_estimates(self) -> None:
+        """Back to the configured initial estimates; the rollback history restarts from them."""
+        self.controller.reset_estimates()
+        self._history.clear()
+
+    @property
+    def adapting(self) -> bool:
+        return bool(self.controller.adapting)
+
+    # -- the protocol
+    def hold(self, t: float, reason: int, detail: str = '') -> Outcome:
+        """This step holds the safe phi for ``reason`` (HOLD_*) at controller time t (s, NaN before the start)."""
+        if self.started and self.phase != PHASE_HOLD:
+            self.holds += 1
+            self.controller.adapting = False
+            if self._history:
+                _, beta, ratio = self._history[0]
+                self.controller.beta = list(beta)
+                self.controller.inertia_ratio = ratio
+            self._history.clear()
+        if self.phase != PHASE_HOLD:
+            self.controller.estimator.reset()
+        self.phase = PHASE_HOLD
+        self.good = 0
+        self.reason = reason
+        return Outcome(None, reason, self.phase, detail)
+
+    def step(self, t: float, theta: float, new_sample: bool) -> Outcome:
+        """A control step at t (s) with an accepted sample theta (rad); new_sample: not seen by a step yet."""
+        ctl = self.controller
+        if self.phase == PHASE_HOLD:
+            if not self.started:
+                self.phase = PHASE_RUN
+            else:
+                if new_sample:
+                    ctl.estimator.update(theta)
+                    self.good += 1
+                if self.good < self.cfg.resume_samples:
+                    self.reason = HOLD_RECOVERING
+                    return Outcome(None, HOLD_RECOVERING, self.phase,
+                                   f'{self.good}/{self.cfg.resume_samples} good samples')
+                self.phase = PHASE_RAMP
+                self.ramp_end = t + self.cfg.ramp_s
+                self.trajectory.start_ramp(t, self.cfg.ramp_s, theta)
+                new_sample = False                      # already fed to the estimator above
+        try:
+            res = ctl.step(t, theta, new_sample)
+        except (ArithmeticError, ValueError) as exc:
+            return self.hold(t, HOLD_STEP_ERROR, f'{type(exc).__name__}: {exc}')
+        if not (math.isfinite(res.phi) and all(math.isfinite(b) for b in ctl.beta)
+                and math.isfinite(ctl.inertia_ratio)):
+            return self.hold(t, HOLD_STEP_ERROR, f'non-finite command or estimate (phi {res.phi!r}, beta {ctl.beta!r})')
+        self.started = True
+        if self.phase == PHASE_RAMP and t >= self.ramp_end:
+            self.phase = PHASE_RUN
+            ctl.adapting = self.user_adapting
+        self.reason = HOLD_NONE
+        self._history.append((t, tuple(ctl.beta), ctl.inertia_ratio))
+        return Outcome(res, HOLD_NONE, self.phase)
+
+
+def resume_config_from_params(values: dict[str, Any], period: float) -> ResumeConfig:
+    """ResumeConfig from node parameter values (wdm_core.input_guard.GUARD_PARAM_DEFAULTS names), period (s)."""
+    from wdm_core.input_guard import GUARD_PARAM_DEFAULTS
+    v = {**GUARD_PARAM_DEFAULTS, **{k: values[k] for k in GUARD_PARAM_DEFAULTS if k in values}}
+    try:
+        cfg = ResumeConfig(resume_samples=int(v['resume_samples']), ramp_s=float(v['resume_ramp_s']),
+                           rollback_s=float(v['fault_rollback_s']), period=float(period))
+    except (TypeError, ValueError) as exc:
+        raise ConfigError('resume_samples', f'resume parameters must be numbers: {exc}') from None
+    cfg.validate()
+    return cfg
