@@ -4,6 +4,8 @@ trigger 'timer': a rate_hz timer steps with the newest /wdm/encoder sample; a sa
 stale_periods periods (or none) -> holds safe_phi_deg, says so (throttled log, holding_safe=1 on
 /wdm/estimates_array, sample_age on /wdm/controller_state).  trigger 'sample' (lockstep, use_sim_time):
 one step per new encoder sample, at its stamp; a repeated stamp re-sends that step's command.
+Every sample passes the input guard (wdm_core.input_guard) and every step the fault/resume protocol
+(wdm_core.resume); no callback raises: a failure sends the safe command and says why (throttled).
 """
 import contextlib
 import math
@@ -12,11 +14,14 @@ import time
 
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool, Trigger
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from wdm_msgs.msg import ControllerState, EncoderReading, ParameterEstimates, WingCommand
 from wdm_msgs.srv import SaveEstimates
 
 from wdm_core.control import save_estimates_yaml, settings_from_params, spr_report
+from wdm_core.input_guard import HOLD_NAMES, HOLD_NONE, HOLD_STALE, HOLD_STEP_ERROR, InputGuard, guard_config_from_params
+from wdm_core.resume import FaultResume, resume_config_from_params
 from wdm_controller.deadline_loop import DeadlineLoop, check_timing_mode
 from wdm_controller.params import SPECS
 from wdm_ros import topics
@@ -38,12 +43,14 @@ class AdaptiveControllerNode(Node):
         self.wait_for_subscribers = values.pop('wait_for_subscribers')
         self.settings = settings_from_params(values)
         self.controller = self.settings.make_controller()
+        self.period = 1.0 / self.settings.rate_hz
+        self.guard = InputGuard(guard_config_from_params(values, self.period, self.settings.stale_periods))
+        self.safety = FaultResume(self.controller, resume_config_from_params(values, self.period))
         cfg = self.settings.config
         kp, kd = (cfg.kp, cfg.kd) if cfg.pd_form == 'inertia_scaled' else (cfg.kp / self.controller.j_nom,
                                                                             cfg.kd / self.controller.j_nom)
         spr = spr_report(kp, kd, cfg.ke)
         (self.get_logger().info if spr.strict else self.get_logger().warn)(f'SPR check: {spr.message}')
-        self.period = 1.0 / self.settings.rate_hz
         self.cmd_pub = self.create_publisher(WingCommand, topics.WING_CMD, topics.rig_qos())
         self.state_pub = self.create_publisher(ControllerState, topics.CONTROLLER_STATE, topics.rig_qos())
         self.est_pub = self.create_publisher(ParameterEstimates, topics.ESTIMATES, topics.estimates_qos())
@@ -53,7 +60,10 @@ class AdaptiveControllerNode(Node):
         self.create_service(SetBool, '~/set_adaptation', self._locked(self._set_adaptation))
         self.create_service(Trigger, '~/reset_estimates', self._locked(self._reset))
         self.create_service(SaveEstimates, '~/save_estimates', self._locked(self._save))
-        self.sample = None          # (stamp_ns, theta)
+        self.sample = None          # (stamp_ns, theta, monotonic receipt s) of the newest accepted sample
+        self.reject = HOLD_NONE     # a sample was rejected since the last timer step (its reason)
+        self.last_out = time.monotonic()   # monotonic s of the last command sent
+        self.phase_logged = None
         self.used_ns = None         # stamp of the sample used by the last step
         self.last_cmd = None
         self.t_start = None
@@ -65,25 +75,37 @@ class AdaptiveControllerNode(Node):
             self.get_logger().info(f'control thread: {self.loop.priority_note}')
         elif self.settings.trigger == 'timer':
             self.create_timer(self.period, self._on_timer)
-        loaded = self.settings.estimates_file if self.controller.estimates() != self._cold() else ''
+        if self.settings.trigger == 'timer':   # a stalled or stepped ROS clock stops the timer: steady watchdog
+            self.create_timer(self.period, self._guarded(self._watchdog), clock=Clock(clock_type=ClockType.STEADY_TIME))
+        note = self.controller.start_note
+        if note.startswith('cold start:'):
+            self.get_logger().warn(note)
         self.get_logger().info(
             f"trigger={self.settings.trigger} timing_mode={self.timing_mode} rate={self.settings.rate_hz} Hz "
             f"trajectory={self.settings.trajectory} "
             f"g1={cfg.g1} g2={cfg.g2} pd_form={cfg.pd_form} estimates={self.controller.estimates()}"
-            + (f' (warm start from {loaded})' if loaded else ' (cold start)'))
+            + f' ({note.split(":")[0].split(" (")[0]})')
 
-    def _cold(self) -> dict:
-        cfg = self.settings.config
-        return {'beta': list(cfg.beta0), 'inertia_ratio': cfg.inertia_ratio0,
-                'inertia': cfg.inertia_ratio0 * self.controller.j_nom, 'j_nom': self.controller.j_nom}
+    # -- inputs (no callback raises: a failure is a safe hold with the reason logged)
+    def _guarded(self, fn):
+        def callback(*args):
+            try:
+                fn(*args)
+            except Exception as exc:   # noqa: BLE001 - whatever arrives, the rig gets the safe command
+                if not self.context.ok():
+                    return             # shutting down: a publish racing SIGINT/SIGTERM
+                self.get_logger().error(f'{fn.__name__} failed ({type(exc).__name__}: {exc}): safe command sent',
+                                        throttle_duration_sec=2.0)
+                with self.loop.lock if self.loop is not None else contextlib.nullcontext():
+                    self._hold_safe(self.get_clock().now().nanoseconds, math.nan, HOLD_STEP_ERROR, str(exc))
+        return callback
 
-    # -- inputs
     def _on_encoder(self, msg: EncoderReading) -> None:
-        ns = stamp_to_ns(msg.header.stamp)
-        self.sample = (ns, float(msg.angle))
-        if self.settings.trigger != 'sample':
-            return
-        if self.used_ns is None and not self.gate.ready(time.monotonic()):
+        self._guarded(self._encoder)(msg)
+
+    def _encoder(self, msg: EncoderReading) -> None:
+        ns, receipt, lockstep = stamp_to_ns(msg.header.stamp), time.monotonic(), self.settings.trigger == 'sample'
+        if lockstep and self.used_ns is None and not self.gate.ready(time.monotonic()):
             self.get_logger().info(f'waiting for {self.wait_for_subscribers} subscriber(s) of '
                                    f'{topics.CONTROLLER_STATE} and {topics.WING_CMD} before the first step', throttle_duration_sec=2.0)
             return
@@ -91,27 +113,67 @@ class AdaptiveControllerNode(Node):
             if ns == self.used_ns and self.last_cmd is not None:
                 self.cmd_pub.publish(self.last_cmd)   # the plant may have missed it (start-up)
             return
-        self._step(ns, float(msg.angle), age=0.0, new_sample=True)
+        now = None if lockstep else self.get_clock().now().nanoseconds * 1e-9
+        code = self.guard.check(msg.angle, ns * 1e-9, receipt, now, bool(msg.fault))
+        if code != HOLD_NONE:
+            self.get_logger().warn(f'encoder sample rejected: {self.guard.last_reason} ({self.guard.rejected} so far)',
+                                   throttle_duration_sec=2.0)
+            if lockstep:
+                self.used_ns = ns
+                self._hold_safe(ns, 0.0, code, self.guard.last_reason)
+            else:
+                self.reject = code
+            return
+        self.sample = (ns, float(msg.angle), receipt)
+        if lockstep:
+            self._step(ns, float(msg.angle), age=0.0, new_sample=True)
 
     def _on_timer(self) -> None:
+        self._guarded(self._timer_step)()
+
+    def _timer_step(self) -> None:
         now_ns = self.get_clock().now().nanoseconds
-        age = math.inf if self.sample is None else (now_ns - self.sample[0]) * 1e-9
-        if age > self.settings.stale_periods * self.period:
-            self._hold_safe(now_ns, age)
+        ns, theta, receipt = self.sample if self.sample is not None else (None, math.nan, None)
+        code, age = self.guard.freshness(None if ns is None else ns * 1e-9, receipt, now_ns * 1e-9, time.monotonic())
+        pending, self.reject = self.reject, HOLD_NONE
+        if pending != HOLD_NONE or code != HOLD_NONE:
+            self._hold_safe(now_ns, age, pending or code, self.guard.last_reason if pending else '')
             return
-        new = self.sample[0] != self.used_ns
-        self._step(now_ns, self.sample[1], age, new, sample_ns=self.sample[0])
+        self._step(now_ns, theta, age, ns != self.used_ns, sample_ns=ns)
+
+    def _watchdog(self) -> None:
+        with self.loop.lock if self.loop is not None else contextlib.nullcontext():
+            quiet = time.monotonic() - self.last_out
+            if quiet > self.guard.cfg.stale_age:
+                self._hold_safe(self.get_clock().now().nanoseconds, math.inf, HOLD_STALE,
+                                f'no control step for {quiet * 1e3:.0f} ms (ROS clock stalled or stepped?)')
 
     # -- the step
+    def _log_phase(self, reason: int, detail: str) -> None:
+        phase = (self.safety.phase, reason)
+        if phase != self.phase_logged:
+            self.phase_logged = phase
+            name = ('run', 'hold', 'ramp')[self.safety.phase]
+            if reason == HOLD_NONE:   # (one call site per severity: rclpy's throttled log requires it)
+                self.get_logger().info(f'phase {name}: controlling' + (', adaptation frozen' * (name == 'ramp')),
+                                       throttle_duration_sec=1.0)
+            else:
+                self.get_logger().warn(f'phase {name}: holding phi = {math.degrees(self.settings.safe_phi):.2f} deg, '
+                                       f'{HOLD_NAMES[reason]}' + (f' ({detail})' if detail else ''),
+                                       throttle_duration_sec=1.0)
+
     def _step(self, t_ns: int, theta: float, age: float, new_sample: bool, sample_ns=None) -> None:
-        if self.holding:
-            self.get_logger().info('encoder samples fresh again: control resumed')
-            self.holding = False
         self.used_ns = t_ns if sample_ns is None else sample_ns
         if self.t_start is None:
             self.t_start = t_ns
         t = (t_ns - self.t_start) * 1e-9
-        res = self.controller.step(t, theta, new_sample)
+        out = self.safety.step(t, theta, new_sample)
+        if out.result is None:
+            self._hold_safe(t_ns, age, out.reason, out.detail, out)
+            return
+        res = out.result
+        self.holding = False
+        self._log_phase(HOLD_NONE, '')
         stamp = ns_to_stamp(t_ns)
         cmd = WingCommand(phi=res.phi, xi=res.m_a2 * res.phi, saturated=res.saturated)
         cmd.header.stamp = stamp
@@ -120,26 +182,30 @@ class AdaptiveControllerNode(Node):
         st = ControllerState(theta_d=res.theta_d, theta_d_dot=res.theta_d_dot, theta_d_ddot=res.theta_d_ddot,
                              theta=res.theta, theta_dot=res.theta_dot, theta_ddot=res.theta_ddot, e=res.e,
                              e_dot=res.e_dot, e1=res.e1, xi=res.xi, phi_cmd=res.phi_cmd,
-                             maneuver_cycle=res.cycle, sample_age=age)
+                             maneuver_cycle=res.cycle, sample_age=age, rejected_samples=self.guard.rejected,
+                             hold_reason=HOLD_NONE, resume_phase=out.phase)
         st.header.stamp = stamp
         self.state_pub.publish(st)
+        self.last_out = time.monotonic()
         self._publish_estimates(stamp, t, res.adapting, res.in_deadband, age)
 
-    def _hold_safe(self, now_ns: int, age: float) -> None:
-        if not self.holding:
-            self.controller.estimator.reset()   # restart the estimates cleanly when samples return
+    def _hold_safe(self, now_ns: int, age: float, reason: int, detail: str = '', out=None) -> None:
+        """Send the safe command (the protocol holds for ``reason``, a HOLD_* code)."""
+        t = math.nan if self.t_start is None else (now_ns - self.t_start) * 1e-9
+        out = out or self.safety.hold(t, reason, detail)
         self.holding = True
-        self.get_logger().warn(f'no encoder sample newer than {self.settings.stale_periods:g} periods '
-                               f'(age {age:.3f} s): holding safe command phi = {math.degrees(self.settings.safe_phi):.2f} deg',
-                               throttle_duration_sec=2.0)
-        stamp = ns_to_stamp(now_ns)
+        self._log_phase(reason, detail)
+        stamp = ns_to_stamp(max(now_ns, 0))
         cmd = WingCommand(phi=self.settings.safe_phi, xi=math.nan, saturated=False)
         cmd.header.stamp = stamp
         self.cmd_pub.publish(cmd)
+        self.last_cmd = cmd
         st = ControllerState(phi_cmd=self.settings.safe_phi, xi=math.nan, e=math.nan, e_dot=math.nan, e1=math.nan,
-                             sample_age=age)
+                             sample_age=age, rejected_samples=self.guard.rejected, hold_reason=out.reason,
+                             resume_phase=out.phase)
         st.header.stamp = stamp
         self.state_pub.publish(st)
+        self.last_out = time.monotonic()
         self._publish_estimates(stamp, math.nan, self.controller.adapting, False, age)
 
     def _publish_estimates(self, stamp, t: float, adapting: bool, in_deadband: bool, age: float) -> None:
@@ -167,13 +233,13 @@ class AdaptiveControllerNode(Node):
         return callback
 
     def _set_adaptation(self, req, resp):
-        self.controller.adapting = bool(req.data)
+        self.safety.set_adapting(bool(req.data))
         resp.success, resp.message = True, f'adaptation {"enabled" if req.data else "disabled"}'
         self.get_logger().info(resp.message)
         return resp
 
     def _reset(self, req, resp):
-        self.controller.reset_estimates()
+        self.safety.reset_estimates()
         resp.success, resp.message = True, f'estimates reset to {self.controller.estimates()}'
         self.get_logger().info(resp.message)
         return resp

@@ -1,5 +1,5 @@
 """Parameter declarations of the adaptive_controller node (defaults from wdm_core.control.PARAM_DEFAULTS)."""
-from wdm_core.control import PARAM_DEFAULTS as D
+from wdm_core.control import BETA_LIMIT, INERTIA_RATIO_RANGE, PARAM_DEFAULTS as D
 from wdm_ros.params import ParamSpec
 
 SPECS = [
@@ -35,19 +35,36 @@ SPECS = [
     ParamSpec('phi_max_deg', D['phi_max_deg'], 'Upper servo travel limit for the command, deg', -90.0, 90.0),
     ParamSpec('adapt', D['adapt'], 'Adaptation enabled at start (service ~/set_adaptation toggles it)',
               read_only=False),
-    ParamSpec('beta0', D['beta0'], 'Initial beta estimates, 4 values, N*m (cold start)'),
-    ParamSpec('inertia_ratio0', D['inertia_ratio0'], 'Initial inertia ratio Lambda = J_bar/J_nom', 1e-3, 100.0),
+    ParamSpec('beta0', D['beta0'], f'Initial beta estimates, 4 values within +-{BETA_LIMIT:g}, N*m (cold start)'),
+    ParamSpec('inertia_ratio0', D['inertia_ratio0'], 'Initial inertia ratio Lambda = J_bar/J_nom', *INERTIA_RATIO_RANGE),
     ParamSpec('projection', D['projection'], 'Parameter projection (beyond the paper): clip Lambda and beta'),
     ParamSpec('inertia_ratio_min', D['inertia_ratio_min'], 'Projection: lower bound of Lambda', 1e-3, 100.0),
     ParamSpec('inertia_ratio_max', D['inertia_ratio_max'], 'Projection: upper bound of Lambda', 1e-3, 100.0),
-    ParamSpec('beta_bound', D['beta_bound'], 'Projection: |beta_i| bound, N*m', 1e-6, 1e3),
-    ParamSpec('estimates_file', D['estimates_file'], 'Warm start: load estimates from this YAML at start if it '
-              'exists; default path of ~/save_estimates'),
-    ParamSpec('safe_phi_deg', D['safe_phi_deg'], 'Wing command held while no encoder sample is fresh, deg',
-              -90.0, 90.0),
+    ParamSpec('beta_bound', D['beta_bound'], 'Projection: |beta_i| bound, N*m', 1e-6, BETA_LIMIT),
+    ParamSpec('estimates_file', D['estimates_file'], 'Warm start: load estimates from this YAML at start (values '
+              'outside the ranges of beta0/inertia_ratio0 refuse start-up; a missing or unreadable file is a '
+              'warning and a cold start); default path of ~/save_estimates'),
+    ParamSpec('estimates_file_required', D['estimates_file_required'], 'A missing or unreadable estimates_file '
+              'refuses start-up (exit 2) instead of a cold start'),
+    ParamSpec('safe_phi_deg', D['safe_phi_deg'], 'Wing command held while no encoder sample is fresh, a sample '
+              'is rejected or the source reports a fault, deg; inside [phi_min_deg, phi_max_deg]', -90.0, 90.0),
     ParamSpec('stale_periods', D['stale_periods'], 'A sample older than this many periods is stale '
               '(timer trigger): hold safe_phi_deg', 0.5, 1000.0),
     ParamSpec('wait_for_subscribers', D['wait_for_subscribers'], "trigger 'sample' (lockstep): answer no "
               'encoder sample until /wdm/controller_state has this many matched subscribers (the recorders), '
               'so that a recording misses no step; the plant re-sends its first sample meanwhile', 0, 100),
+    # input guard and fault/resume protocol (wdm_core/input_guard.py, wdm_core/resume.py)
+    ParamSpec('theta_min_deg', D['theta_min_deg'], 'Plausible pitch range, lower end: a sample below is rejected, '
+              'deg', -360.0, 360.0),
+    ParamSpec('theta_max_deg', D['theta_max_deg'], 'Plausible pitch range, upper end, deg', -360.0, 360.0),
+    ParamSpec('max_theta_rate_deg_s', D['max_theta_rate_deg_s'], 'A sample moving faster than this from the '
+              'previous one is rejected as a jump, deg/s', 1.0, 1e6),
+    ParamSpec('max_future_s', D['max_future_s'], 'Trigger timer: a sample stamped further ahead of the '
+              "controller's clock is rejected (future stamp or clock stepped back), s", 0.0, 10.0),
+    ParamSpec('resume_samples', D['resume_samples'], 'After a safe hold: consecutive good samples (which restart '
+              'the estimator) before control resumes', 5, 100000),
+    ParamSpec('resume_ramp_s', D['resume_ramp_s'], 'On resume: the reference blends from the held angle onto the '
+              'running maneuver over this time, adaptation frozen, s', 0.0, 60.0),
+    ParamSpec('fault_rollback_s', D['fault_rollback_s'], 'On entering a safe hold the estimates return to their '
+              'value this long before (undoes adaptation on samples a fault detector flagged late), s', 0.0, 60.0),
 ]

@@ -92,7 +92,7 @@ class PlantSimNode(Node):
         if math.isfinite(msg.phi):
             return True
         self.get_logger().warning(f'rejected non-finite wing command phi={msg.phi!r}; '
-                                  f'holding {math.degrees(self.phi_cmd):.3f} deg')
+                                  f'holding {math.degrees(self.phi_cmd):.3f} deg', throttle_duration_sec=2.0)
         return False
 
     def publish_sample(self, stamp) -> None:
