@@ -107,11 +107,16 @@ def test_jump_fault_and_stale_fault(tmp_path, cleanup):
     assert bridge.sup.fault.startswith('implausible jump')
     run(bridge, 0.1, phi=-10 * DEG)                               # 10 deg at the 400 deg/s slew limit
     assert bridge.pulse_us == pytest.approx(1500.0)
-    assert run(bridge, 0.2) == []                                 # not published while latched
+    latched = run(bridge, 0.2)
+    assert latched and all(r.fault for r in latched)              # published while latched, marked fault
     diag = {s.name: s for s in bridge.diagnostics(time.monotonic())}
     assert diag['hw_bridge: encoder'].level == ERROR and 'jump' in diag['hw_bridge: encoder'].message
     assert bridge.reset(time.monotonic())[0]
-    assert run(bridge, 0.2)
+    after = run(bridge, 0.2)
+    assert after and not any(r.fault for r in after)
+    bridge.estop(time.monotonic())                                # an e-stop marks them too
+    assert all(r.fault for r in run(bridge, 0.1))
+    assert bridge.reset(time.monotonic())[0]
     emu.request('silence', 2.0)                                   # the board hangs
     assert run_until(bridge, lambda: bridge.sup.fault is not None, 1.5, phi=-10 * DEG)
     assert bridge.sup.fault.startswith('stale data')

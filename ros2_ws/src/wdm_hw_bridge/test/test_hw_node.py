@@ -198,6 +198,7 @@ def test_lifecycle_watchdog_estop_and_release(rig):
     # configure again (the port reopens), then shut down from inactive
     assert probe.transition(Transition.TRANSITION_CONFIGURE)
     assert probe.until(lambda: len(probe.enc) > 20, 5.0)
+    assert all(m.fault for m in probe.enc)                          # e-stop latched: samples marked fault
     probe.diag.clear()
     assert probe.until(lambda: probe.diag_value('hw_bridge: servo', 'estop_latched') == 'True', 3.0)
     assert probe.transition(Transition.TRANSITION_INACTIVE_SHUTDOWN)
@@ -226,13 +227,13 @@ def test_require_zero_and_encoder_fault_from_ros(rig):
                        phi=-10 * DEG)
     probe.enc.clear()
     probe.spin(1.5, phi=-10 * DEG)                          # reconnected by now, still latched
-    assert probe.enc == []
+    assert probe.enc and all(m.fault for m in probe.enc)   # published, marked fault
     assert read_state(info)['pulse_us'] == NEUTRAL
     assert 'device lost' in probe.diag_value('hw_bridge: encoder', 'fault')
     # reset clears the latch; the board restarted, so the zero is gone and commands stay refused
     res = probe.call('reset_estop', Trigger.Request())
     assert res.success and 'not zeroed' in res.message, res.message
-    assert probe.until(lambda: len(probe.enc) > 10, 3.0)
+    assert probe.until(lambda: len(probe.enc) > 10 and not probe.enc[-1].fault, 3.0)
     probe.spin(0.5, phi=-10 * DEG)
     assert read_state(info)['pulse_us'] == NEUTRAL
 
@@ -265,7 +266,7 @@ def test_sysfs_frozen_encoder_and_sigint_release(rig):
     assert probe.until(lambda: 'frozen' in (probe.diag_value('hw_bridge: encoder', 'fault') or ''), 5.0, phi=wave)
     probe.enc.clear()
     probe.spin(0.4, phi=wave)
-    assert probe.enc == [] and duty() == 1500000
+    assert probe.enc and all(m.fault for m in probe.enc) and duty() == 1500000
     request_fault(info, 'clear')
     probe.spin(0.2)
     assert probe.call('reset_estop', Trigger.Request()).success

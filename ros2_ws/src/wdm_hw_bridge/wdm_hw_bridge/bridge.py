@@ -21,12 +21,14 @@ OK, WARN, ERROR = 0, 1, 2
 
 @dataclass(frozen=True)
 class Reading:
-    """A publishable sample: t (host monotonic s), raw counts, theta (rad), phi (rad) or None."""
+    """A publishable sample: t (host monotonic s), raw counts, theta (rad), phi (rad) or None; fault: taken
+    while a fault or the e-stop is latched (or the fault it revealed), so not valid for control or adaptation."""
 
     t: float
     counts: int
     theta: float
     phi: Optional[float]
+    fault: bool = False
 
 
 @dataclass(frozen=True)
@@ -84,7 +86,7 @@ class Bridge:
 
     # ------------------------------------------------------------- periodic
     def step(self, now: float) -> List[Reading]:
-        """Poll, check, write the servo; return the readings to publish."""
+        """Poll, check, write the servo; return the readings to publish (marked ``fault`` in a fault window)."""
         if not self.is_open:
             return []
         res = self.backend.poll(now)
@@ -119,10 +121,10 @@ class Bridge:
                     break
         ok = self.sup.encoder_samples([(s.t, s.counts) for s in res.samples])
         readings = []
-        for s, publish in zip(res.samples, ok):
-            if publish:
-                phi = self.wing.angle(s.wing_counts) if s.wing_counts is not None else None
-                readings.append(Reading(s.t, s.counts, self.encoder.angle(s.counts), phi))
+        for s, healthy in zip(res.samples, ok):
+            phi = self.wing.angle(s.wing_counts) if s.wing_counts is not None else None
+            readings.append(Reading(s.t, s.counts, self.encoder.angle(s.counts), phi,
+                                    fault=not healthy or self.sup.estop_reason is not None))
         self.counters['published'] += len(readings)
         self._write(now)
         return readings

@@ -13,7 +13,7 @@ HARDWARE_ID = 'wdm_rig'
 
 def reading_msgs(r: Reading, stamp: Time, counts_per_rev: int) -> Tuple[EncoderReading, WingAngle]:
     """EncoderReading (frame pitch_axle) and WingAngle (frame wing_axle, None without a wing angle)."""
-    enc = EncoderReading(counts=r.counts, angle=r.theta, counts_per_rev=counts_per_rev)
+    enc = EncoderReading(counts=r.counts, angle=r.theta, counts_per_rev=counts_per_rev, fault=r.fault)
     enc.header.stamp, enc.header.frame_id = stamp, 'pitch_axle'
     wing = None
     if r.phi is not None:

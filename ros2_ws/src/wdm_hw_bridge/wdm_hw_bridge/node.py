@@ -152,7 +152,7 @@ class HwBridge(LifecycleNode):
         fault = self.bridge.sup.fault
         if fault != self._last_fault:
             if fault:
-                self.get_logger().error(f'encoder fault, servo safe, encoder not published: {fault}')
+                self.get_logger().error(f'encoder fault, servo safe, encoder samples marked fault: {fault}')
             else:
                 self.get_logger().info('encoder fault cleared')
             self._last_fault = fault

@@ -147,7 +147,8 @@ class Supervisor:
             self.set_fault(kind, f'{len(self._error_times)} within {self.cfg.frame_error_window_s:g} s')
 
     def encoder_samples(self, samples: Sequence[Tuple[float, int]]) -> List[bool]:
-        """Check ``(t, counts)`` samples (t host monotonic s); return per sample: may it be published."""
+        """Check ``(t, counts)`` samples (t host monotonic s); return per sample: is it healthy (no encoder
+        fault latched at or by it; the bridge publishes the others marked ``fault``)."""
         cpr = self.cfg.counts_per_rev
         ok = []
         for t, counts in samples:
