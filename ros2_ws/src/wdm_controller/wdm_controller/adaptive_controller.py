@@ -62,7 +62,7 @@ class AdaptiveControllerNode(Node):
         self.create_service(SaveEstimates, '~/save_estimates', self._locked(self._save))
         self.sample = None          # (stamp_ns, theta, monotonic receipt s) of the newest accepted sample
         self.reject = HOLD_NONE     # a sample was rejected since the last timer step (its reason)
-        self.last_out = time.monotonic()   # monotonic s of the last command sent
+        self.last_tick = time.monotonic()  # monotonic s of the last timer step (the watchdog's reference)
         self.phase_logged = None
         self.used_ns = None         # stamp of the sample used by the last step
         self.last_cmd = None
@@ -132,6 +132,7 @@ class AdaptiveControllerNode(Node):
         self._guarded(self._timer_step)()
 
     def _timer_step(self) -> None:
+        self.last_tick = time.monotonic()
         now_ns = self.get_clock().now().nanoseconds
         ns, theta, receipt = self.sample if self.sample is not None else (None, math.nan, None)
         code, age = self.guard.freshness(None if ns is None else ns * 1e-9, receipt, now_ns * 1e-9, time.monotonic())
@@ -143,8 +144,8 @@ class AdaptiveControllerNode(Node):
 
     def _watchdog(self) -> None:
         with self.loop.lock if self.loop is not None else contextlib.nullcontext():
-            quiet = time.monotonic() - self.last_out
-            if quiet > self.guard.cfg.stale_age:
+            quiet = time.monotonic() - self.last_tick
+            if quiet > self.guard.cfg.stale_age:   # then the safe command at the control rate
                 self._hold_safe(self.get_clock().now().nanoseconds, math.inf, HOLD_STALE,
                                 f'no control step for {quiet * 1e3:.0f} ms (ROS clock stalled or stepped?)')
 
@@ -186,7 +187,6 @@ class AdaptiveControllerNode(Node):
                              hold_reason=HOLD_NONE, resume_phase=out.phase)
         st.header.stamp = stamp
         self.state_pub.publish(st)
-        self.last_out = time.monotonic()
         self._publish_estimates(stamp, t, res.adapting, res.in_deadband, age)
 
     def _hold_safe(self, now_ns: int, age: float, reason: int, detail: str = '', out=None) -> None:
@@ -205,7 +205,6 @@ class AdaptiveControllerNode(Node):
                              resume_phase=out.phase)
         st.header.stamp = stamp
         self.state_pub.publish(st)
-        self.last_out = time.monotonic()
         self._publish_estimates(stamp, math.nan, self.controller.adapting, False, age)
 
     def _publish_estimates(self, stamp, t: float, adapting: bool, in_deadband: bool, age: float) -> None:

@@ -44,7 +44,7 @@ GUARD_PARAM_DEFAULTS: dict[str, Any] = {
     'theta_min_deg': -90.0,          # plausible pitch range, deg
     'theta_max_deg': 90.0,
     'max_theta_rate_deg_s': 1000.0,  # a faster change between two samples is a jump, deg/s (bridge: 1000)
-    'max_future_s': 0.05,            # a stamp further ahead of the controller's clock is invalid, s
+    'max_future_s': 0.1,             # a stamp further ahead of the controller's clock is invalid, s
     'resume_samples': 10,            # consecutive good samples before resuming after a hold
     'resume_ramp_s': 1.5,            # blend from the held angle back onto the maneuver, s
     'fault_rollback_s': 1.5,         # on a hold, estimates go back to their value this long before, s
@@ -59,7 +59,7 @@ class GuardConfig:
     theta_max: float = math.radians(90.0)
     max_rate: float = math.radians(1000.0)
     stale_age: float = 3.0 / 61.03         # s; older (on either clock) = stale
-    max_future: float = 0.05               # s
+    max_future: float = 0.1                # s
     min_dt: float = 0.5 / 61.03            # s; floor of the time between samples in the jump test
 
     def validate(self) -> None:
