@@ -65,6 +65,9 @@ SPECS = [
               'the estimator) before control resumes', 5, 100000),
     ParamSpec('resume_ramp_s', D['resume_ramp_s'], 'On resume: the reference blends from the held angle onto the '
               'running maneuver over this time, adaptation frozen, s', 0.0, 60.0),
-    ParamSpec('fault_rollback_s', D['fault_rollback_s'], 'On entering a safe hold the estimates return to their '
-              'value this long before (undoes adaptation on samples a fault detector flagged late), s', 0.0, 60.0),
+    ParamSpec('fault_rollback_s', D['fault_rollback_s'], 'On a fault the estimates return to their value this '
+              'long before the hold began (undoes adaptation on samples a fault detector flagged late), s', 0.0, 60.0),
+    ParamSpec('brief_gap_s', D['brief_gap_s'], 'A hold with only stale samples (no rejected or fault-marked one) '
+              'up to this long is a gap: control carries on at the next fresh sample, no rollback or ramp, s',
+              0.0, 60.0),
 ]

@@ -119,13 +119,30 @@ def test_a_bad_sample_during_recovery_restarts_the_count_and_operator_choice_is_
     ctl = controller()
     fr = FaultResume(ctl, ResumeConfig(resume_samples=5, ramp_s=0.0, rollback_s=0.1, period=T))
     run(fr, 0.0, 10)
-    fr.hold(10 * T, HOLD_STALE)
+    fr.hold(10 * T, HOLD_SOURCE_FAULT)
     fr.set_adapting(False)                    # the operator switches adaptation off during the hold
     run(fr, 11 * T, 4)
     fr.hold(15 * T, HOLD_REJECTED)
     assert [o.result is None for o in run(fr, 16 * T, 5)] == [True] * 4 + [False]
     run(fr, 21 * T, 3)
     assert fr.phase == PHASE_RUN and not ctl.adapting
+
+
+def test_a_brief_stale_gap_carries_on_and_a_long_one_is_a_fault():
+    ctl = controller()
+    fr = FaultResume(ctl, ResumeConfig(resume_samples=10, ramp_s=1.0, rollback_s=0.5, period=T, brief_gap_s=0.25))
+    outs = run(fr, 0.0, 300, theta=lambda t: math.radians(12.0))
+    beta = list(ctl.beta)
+    for k in range(6):                                     # 0.1 s without a fresh sample (a stalled process)
+        assert fr.hold((300 + k) * T, HOLD_STALE).result is None and not ctl.adapting
+    assert ctl.beta == beta                                # no rollback
+    out = fr.step(306 * T, math.radians(12.0), True)
+    assert out.result is not None and out.phase == PHASE_RUN and ctl.adapting     # no ramp
+    assert fr.faults == 0 and fr.holds == 1
+    for k in range(20):                                    # 0.33 s stale: a fault
+        fr.hold((310 + k) * T, HOLD_STALE)
+    assert fr.faults == 1 and fr.fault
+    assert fr.step(331 * T, math.radians(12.0), True).result is None     # recovering, then the ramp
 
 
 def test_a_step_error_is_a_hold_and_never_leaves_nan_estimates():

@@ -47,7 +47,8 @@ GUARD_PARAM_DEFAULTS: dict[str, Any] = {
     'max_future_s': 0.1,             # a stamp further ahead of the controller's clock is invalid, s
     'resume_samples': 10,            # consecutive good samples before resuming after a hold
     'resume_ramp_s': 1.5,            # blend from the held angle back onto the maneuver, s
-    'fault_rollback_s': 1.5,         # on a hold, estimates go back to their value this long before, s
+    'fault_rollback_s': 1.5,         # on a fault, estimates go back to their value this long before, s
+    'brief_gap_s': 0.25,             # a hold of only stale samples up to this long is a gap, not a fault, s
 }
 
 

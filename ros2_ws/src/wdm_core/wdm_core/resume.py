@@ -3,10 +3,13 @@
 :class:`FaultResume` wraps a :class:`wdm_core.control.AdaptiveController`:
 
 - ``hold(t, reason)``: the step cannot run (stale or future sample, rejected sample, the source's fault
-  mark, a failed step).  The command is the safe phi.  On entering the hold: adaptation is frozen, the
-  estimates go back to their value ``rollback_s`` earlier (undoing what a fault the source detects only
-  after a window, e.g. a frozen encoder after ``frozen_window_s``, fed into them), and the estimator is
-  reset.  Every hold restarts the count of good samples.
+  mark, a failed step).  The command is the safe phi and adaptation is frozen at once.
+- A *brief gap* (only stale samples, for at most ``brief_gap_s``: a stalled process on a loaded host)
+  ends at the next fresh sample: control and adaptation carry on, nothing else changes.
+- Anything else is a *fault*: the estimates go back to their value ``rollback_s`` before the hold
+  began (undoing what a fault the source detects only after a window, e.g. a frozen encoder after
+  ``frozen_window_s``, fed into them) and the estimator is reset.  Every hold restarts the count of
+  good samples.
 - ``step(t, theta, new_sample)`` while holding: a good sample feeds the restarted estimator; after
   ``resume_samples`` consecutive ones (the estimator's history full, its rates settled) the controller
   resumes with a ramp: the reference blends from the angle it holds at onto the running maneuver over
@@ -27,7 +30,7 @@ from dataclasses import dataclass
 from typing import Any, Optional
 
 from wdm_core.errors import ConfigError
-from wdm_core.input_guard import HOLD_NONE, HOLD_RECOVERING, HOLD_STEP_ERROR
+from wdm_core.input_guard import HOLD_NONE, HOLD_NO_SAMPLE, HOLD_RECOVERING, HOLD_STALE, HOLD_STEP_ERROR
 
 PHASE_RUN = 0
 PHASE_HOLD = 1
@@ -42,12 +45,13 @@ class ResumeConfig:
     ramp_s: float = 1.5
     rollback_s: float = 1.5
     period: float = 1.0 / 61.03
+    brief_gap_s: float = 0.25
 
     def validate(self) -> None:
         if not (isinstance(self.resume_samples, int) and 5 <= self.resume_samples <= 100000):
             raise ConfigError('resume_samples', f'must be an integer >= 5 (the estimator uses 5 samples), '
                               f'got {self.resume_samples!r}')
-        for name in ('ramp_s', 'rollback_s'):
+        for name in ('ramp_s', 'rollback_s', 'brief_gap_s'):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 60.0):
                 raise ConfigError(name, f'must be in [0, 60] s, got {value!r}')
@@ -127,6 +131,10 @@ class FaultResume:
         self.good = 0
         self.holds = 0
         self.ramp_end = -math.inf
+        self.fault = False                 # this hold is a fault (not a brief gap)
+        self.faults = 0                    # holds that were faults
+        self._hold_t0 = math.nan           # controller time the hold began, s
+        self._snapshot: Optional[tuple] = None   # (t, beta, ratio) to roll back to
         self._history: deque = deque(maxlen=max(1, int(math.ceil(cfg.rollback_s / cfg.period)) + 1))
 
     # -- operator
@@ -148,27 +156,49 @@ class FaultResume:
     # -- the protocol
     def hold(self, t: float, reason: int, detail: str = '') -> Outcome:
         """This step holds the safe phi for ``reason`` (HOLD_*) at controller time t (s, NaN before the start)."""
-        if self.started and self.phase != PHASE_HOLD:
-            self.holds += 1
-            self.controller.adapting = False
-            if self._history:
-                _, beta, ratio = self._history[0]
-                self.controller.beta = list(beta)
-                self.controller.inertia_ratio = ratio
-            self._history.clear()
         if self.phase != PHASE_HOLD:
-            self.controller.estimator.reset()
-        self.phase = PHASE_HOLD
+            self.phase = PHASE_HOLD
+            self.fault = False
+            self._hold_t0 = t
+            if self.started:
+                self.holds += 1
+                self.controller.adapting = False
+                self._snapshot = self._history[0] if self._history else None
+                self._history.clear()
+        if reason not in (HOLD_STALE, HOLD_NO_SAMPLE, HOLD_RECOVERING) or not self.started:
+            self._become_fault()
+        self._check_gap(t)
         self.good = 0
         self.reason = reason
         return Outcome(None, reason, self.phase, detail)
+
+    def _check_gap(self, t: float) -> None:
+        if not self.fault and self.started and t - self._hold_t0 > self.cfg.brief_gap_s:
+            self._become_fault()
+
+    def _become_fault(self) -> None:
+        """The hold is a fault: roll the estimates back, restart the estimator (once per hold)."""
+        if self.fault:
+            return
+        self.fault = True
+        self.controller.estimator.reset()
+        if self.started:
+            self.faults += 1
+            if self._snapshot is not None:
+                _, beta, ratio = self._snapshot
+                self.controller.beta = list(beta)
+                self.controller.inertia_ratio = ratio
 
     def step(self, t: float, theta: float, new_sample: bool) -> Outcome:
         """A control step at t (s) with an accepted sample theta (rad); new_sample: not seen by a step yet."""
         ctl = self.controller
         if self.phase == PHASE_HOLD:
+            self._check_gap(t)
             if not self.started:
                 self.phase = PHASE_RUN
+            elif not self.fault:               # a brief gap: carry on
+                self.phase = PHASE_RUN
+                ctl.adapting = self.user_adapting
             else:
                 if new_sample:
                     ctl.estimator.update(theta)
@@ -203,7 +233,8 @@ def resume_config_from_params(values: dict[str, Any], period: float) -> ResumeCo
     v = {**GUARD_PARAM_DEFAULTS, **{k: values[k] for k in GUARD_PARAM_DEFAULTS if k in values}}
     try:
         cfg = ResumeConfig(resume_samples=int(v['resume_samples']), ramp_s=float(v['resume_ramp_s']),
-                           rollback_s=float(v['fault_rollback_s']), period=float(period))
+                           rollback_s=float(v['fault_rollback_s']), period=float(period),
+                           brief_gap_s=float(v['brief_gap_s']))
     except (TypeError, ValueError) as exc:
         raise ConfigError('resume_samples', f'resume parameters must be numbers: {exc}') from None
     cfg.validate()
