@@ -33,6 +33,16 @@ adaptive_controller:
     inertia_ratio_min: 0.3
     inertia_ratio_max: 3.0
     beta_bound: 5.0             # N m
-    estimates_file: ''          # warm start file (loaded at start if it exists); default save path
-    safe_phi_deg: 0.0           # held while the encoder is stale (timer trigger)
+    estimates_file: ''          # warm start file; missing/unreadable: warning, cold start; out-of-range values: exit 2
+    estimates_file_required: false  # true: a missing/unreadable estimates_file refuses start-up (exit 2)
+    safe_phi_deg: 0.0           # held while samples are stale, rejected or marked fault; inside [phi_min_deg, phi_max_deg]
     stale_periods: 3.0
+    # input guard and fault/resume protocol (README "Faults and safe hold")
+    theta_min_deg: -90.0        # plausible pitch range: a sample outside is rejected
+    theta_max_deg: 90.0
+    max_theta_rate_deg_s: 1000.0  # a faster change between two samples is a jump: rejected
+    max_future_s: 0.1           # timer trigger: a stamp further ahead of the clock is rejected, s
+    resume_samples: 10          # after a fault: good samples (estimator restart) before the resume ramp
+    resume_ramp_s: 1.5          # s, blend from the held angle onto the running maneuver, adaptation frozen
+    fault_rollback_s: 1.5       # s, on a fault the estimates return to their value this long before
+    brief_gap_s: 0.25           # s, only stale samples for up to this long: a gap, control carries on

@@ -96,6 +96,7 @@ def test_index_pulse_zeroes_and_enables_commands(tmp_path, cleanup):
     assert not bridge.sup.zeroed
 
 
+@pytest.mark.faults
 def test_jump_fault_and_stale_fault(tmp_path, cleanup):
     emu, board, bridge = serial_bridge(tmp_path, cleanup, require_zero=False, command_timeout_s=2.0,
                                        link_timeout_s=3.0)
