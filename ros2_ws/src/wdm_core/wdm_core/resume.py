@@ -6,8 +6,8 @@
   mark, a failed step).  The command is the safe phi and adaptation is frozen at once.
 - A *brief gap* (only stale samples, for at most ``brief_gap_s``: a stalled process on a loaded host)
   ends at the next fresh sample: control and adaptation carry on, nothing else changes.
-- Anything else is a *fault*: the estimates go back to their value ``rollback_s`` before the hold
-  began (undoing what a fault the source detects only after a window, e.g. a frozen encoder after
+- Anything else is a *fault*: the estimates go back to their value ``rollback_s`` of control steps
+  before (brief gaps not counted) (undoing what a fault the source detects only after a window, e.g. a frozen encoder after
   ``frozen_window_s``, fed into them) and the estimator is reset.  Every hold restarts the count of
   good samples.
 - ``step(t, theta, new_sample)`` while holding: a good sample feeds the restarted estimator; after
@@ -134,7 +134,6 @@ class FaultResume:
         self.fault = False                 # this hold is a fault (not a brief gap)
         self.faults = 0                    # holds that were faults
         self._hold_t0 = math.nan           # controller time the hold began, s
-        self._snapshot: Optional[tuple] = None   # (t, beta, ratio) to roll back to
         self._history: deque = deque(maxlen=max(1, int(math.ceil(cfg.rollback_s / cfg.period)) + 1))
 
     # -- operator
@@ -163,8 +162,6 @@ class FaultResume:
             if self.started:
                 self.holds += 1
                 self.controller.adapting = False
-                self._snapshot = self._history[0] if self._history else None
-                self._history.clear()
         if reason not in (HOLD_STALE, HOLD_NO_SAMPLE, HOLD_RECOVERING) or not self.started:
             self._become_fault()
         self._check_gap(t)
@@ -184,10 +181,12 @@ class FaultResume:
         self.controller.estimator.reset()
         if self.started:
             self.faults += 1
-            if self._snapshot is not None:
-                _, beta, ratio = self._snapshot
+            # the oldest of the last rollback_s of control steps (brief gaps keep the history: no step in them)
+            if self._history:
+                _, beta, ratio = self._history[0]
                 self.controller.beta = list(beta)
                 self.controller.inertia_ratio = ratio
+            self._history.clear()
 
     def step(self, t: float, theta: float, new_sample: bool) -> Outcome:
         """A control step at t (s) with an accepted sample theta (rad); new_sample: not seen by a step yet."""

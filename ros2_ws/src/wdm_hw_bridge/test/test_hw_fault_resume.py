@@ -143,7 +143,8 @@ def fault_and_resume(loop, fault, t_inject):
     t_inj = loop.t()
     beta0 = list(loop.ests[-1].beta)
     request_fault(loop.info, {'freeze': 'freeze 0', 'corrupt': 'corrupt 0.6', 'disconnect': 'disconnect 1.0'}[fault])
-    assert loop.until(lambda: loop.states[-1].hold_reason != 0, 10.0), f'{fault}: the controller never held'
+    assert loop.until(lambda: loop.diag.get('hw_bridge: encoder', {}).get('fault') and loop.states[-1].hold_reason != 0,
+                      10.0), f'{fault}: the bridge or the controller never saw the fault'
     t_hold = loop.t()
     loop.until(lambda: False, 0.5)
     if fault != 'disconnect':
@@ -182,8 +183,9 @@ def windows_rms(loop, r, t_prev_resume):
 
 
 def run_sequence(mode, root, faults):
+    """(results, emulator state, the first failed assertion or None, faults the bridge latched unasked)."""
     loop = Loop(mode, root)
-    results = []
+    results, error = [], None
     try:
         loop.start()
         t_prev = 4.0                        # after the start's transient
@@ -192,10 +194,14 @@ def run_sequence(mode, root, faults):
             r['pre_rms'], r['post_rms'], r['n_pre'], r['n_post'], r['held_in_windows'] = windows_rms(loop, r, t_prev)
             t_prev = r['t_resume']
             results.append(r)
-        emu_state = read_state(loop.info)
+            check(mode, [r])
+    except AssertionError as exc:
+        error = exc
     finally:
+        emu_state = read_state(loop.info)
         loop.close()
-    return results, emu_state
+    log = (root / 'bridge.log').read_text()
+    return results, emu_state, error, log.count('encoder fault, servo safe') - len(results) - (error is not None)
 
 
 def report(mode, results):
@@ -215,17 +221,21 @@ def check(mode, results):
 
 
 def run_checked(tmp_path, mode, faults):
-    (tmp_path / 'a').mkdir()
-    results, emu = run_sequence(mode, tmp_path / 'a', faults)
-    report(mode, results)
-    disturbed = emu.get('loop_gap_max_s', 0.0) > 0.1 or any(r['held_in_windows'] for r in results)
-    if disturbed:
-        # real time on a shared 2-core machine: a starved process breaks the loop; once more
-        print(f"{mode}: run disturbed (emulator gap {emu.get('loop_gap_max_s', 0.0):.3f} s, unplanned holds "
-              f"{[r['held_in_windows'] for r in results]}): running again")
-        (tmp_path / 'b').mkdir()
-        results, emu = run_sequence(mode, tmp_path / 'b', faults)
+    for attempt in 'ab':
+        (tmp_path / attempt).mkdir()
+        results, emu, error, unasked = run_sequence(mode, tmp_path / attempt, faults)
         report(mode, results)
+        gap = emu.get('loop_gap_max_s', 0.0)
+        disturbed = gap > 0.1 or unasked > 0 or any(r['held_in_windows'] for r in results)
+        if error is None or not disturbed or attempt == 'b':
+            break
+        # real time on a shared 2-core machine: a starved process breaks the loop (an emulator stall moves
+        # the arm with the last pulse; the bridge latches jump or stale faults); such a run says nothing
+        print(f'{mode}: run disturbed (emulator gap {gap:.3f} s, {unasked} fault(s) latched unasked, unplanned '
+              f"holds {[r['held_in_windows'] for r in results]}; {error}): running again")
+    print(f'{mode}: emulator gap {gap:.3f} s, {unasked} fault(s) latched unasked')
+    if error is not None:
+        raise error
     check(mode, results)
 
 
