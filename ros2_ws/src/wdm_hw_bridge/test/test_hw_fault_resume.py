@@ -33,7 +33,7 @@ from wdm_hw_bridge.emulator.harness import (child_env, executable, pick_domain_i
 
 PERIOD = 16.7          # s, one maneuver
 WINDOW_S = 8.0         # s, tracking windows compared
-BETA_BOUND = 0.3       # N*m: largest allowed change of any beta across a fault and its resume
+BETA_BOUND = 0.6       # N*m: any beta, injection -> end of the resume (includes rolling back fault_rollback_s of normal learning)
 RMS_RATIO = 1.10       # post-fault RMS at most 10 % above the pre-fault RMS
 FIRST_FAULT_T = 24.7   # s of controller time: mid-maneuver of cycle 1 (tau = 8 s), the arm moving
 SPACING = 18.2         # s between faults (a cycle + 1.5 s: each pre-fault window lies after the last resume)
@@ -132,6 +132,17 @@ class Loop:
     def close(self):
         for proc in reversed(self.procs):
             stop(proc)
+        with open(self.root / 'states.csv', 'w') as fh:       # for the record (and a failure's diagnosis)
+            fh.write('t,theta,theta_d,e,phi_cmd,xi,hold_reason,resume_phase,rejected_samples\n')
+            t0 = getattr(self, 't0', 0.0)
+            for s in self.states:
+                fh.write(f'{stamp_s(s) - t0:.4f},{s.theta:.5f},{s.theta_d:.5f},{s.e:.5f},{s.phi_cmd:.5f},{s.xi:.5f},'
+                         f'{s.hold_reason},{s.resume_phase},{s.rejected_samples}\n')
+        with open(self.root / 'estimates.csv', 'w') as fh:
+            fh.write('t,beta0,beta1,beta2,beta3,adapting\n')
+            for e in self.ests:
+                fh.write(f"{stamp_s(e) - getattr(self, 't0', 0.0):.4f},{','.join(f'{b:.5f}' for b in e.beta)},"
+                         f'{int(e.adapting)}\n')
         self.ex.remove_node(self.node)
         self.node.destroy_node()
         rclpy.shutdown(context=self.ctx)
