@@ -26,7 +26,7 @@ def _env():
 
 @pytest.mark.parametrize('override,param', [('kd:=6.0', 'kd'), ('trigger:=often', 'trigger'),
                                             ('known_terms:=no_such_table', 'known_terms'),
-                                            ('trajectory:=loop', 'trajectory')])
+                                            ('trajectory:=loop', 'trajectory'), ('safe_phi_deg:=80.0', 'safe_phi_deg')])
 def test_invalid_config_refuses_to_start_naming_the_parameter(override, param):
     proc = subprocess.run([str(CTL_EXE), '--ros-args', '--params-file', str(CFG), '-p', override], env=_env(),
                           capture_output=True, text=True, timeout=60)
