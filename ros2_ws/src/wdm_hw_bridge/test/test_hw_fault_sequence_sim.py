@@ -35,10 +35,10 @@ SPACING = 18.2
 POLL = 0.005           # s, the bridge's poll period (200 Hz)
 
 
-def simulate(faults, seed=1):
+def simulate(faults, seed=1, overrides=None):
     """Run the loop with ``faults`` injected at FIRST_FAULT_T + k SPACING; return (rows, estimates, events)."""
     files = batch.experiment_files('delta_adaptive')
-    values = batch.merged_params(files, 'adaptive_controller', {'trigger': 'timer'})
+    values = batch.merged_params(files, 'adaptive_controller', {'trigger': 'timer', **(overrides or {})})
     settings = settings_from_params(values)
     ctl = settings.make_controller()
     period = 1.0 / settings.rate_hz
@@ -151,3 +151,12 @@ def test_fault_sequence_estimates_bounded_and_tracking_back(sequence, index):
     assert all(math.isfinite(e) for e in pre + post)        # no hold inside the windows
     assert moved < BETA_BOUND
     assert rms(post) <= RMS_RATIO * rms(pre)
+
+
+def test_without_the_rollback_a_freeze_winds_the_estimates_up():
+    """The bound above is not loose: with fault_rollback_s 0 the undetected freeze's wind-up stays."""
+    _, _, events = simulate(['freeze'], overrides={'fault_rollback_s': 0.0})
+    ev = events[0]
+    moved = max(abs(a - b) for a, b in zip(ev['beta1'], ev['beta0']))
+    print(f'freeze without rollback: beta moved {moved:.4f} N*m')
+    assert moved > 2 * BETA_BOUND
