@@ -138,6 +138,14 @@ class Rig:
         return self.log.read()
 
 
+def back_in_control(rig, t_attack):
+    """Receipt time of the first state in control (phase run, no hold) after the last hold since t_attack."""
+    holds = [t for t, s in rig.states if t > t_attack and s.hold_reason != 0]
+    if not holds:
+        return None
+    return next((t for t, s in rig.states if t > holds[-1] and s.hold_reason == 0 and s.resume_phase == 0), None)
+
+
 def commands_since(rig, t0, t1=math.inf):
     return [m.phi for t, m in rig.cmds if t0 <= t < t1]
 
@@ -182,8 +190,8 @@ def test_bad_samples_end_in_the_safe_hold_and_control_resumes(rig):
         assert r.until(lambda: r.injected_at is not None and r.states[-1][1].rejected_samples > rejected0, 5.0), name
         t_attack = r.injected_at
         r.injected_at = None
-        assert r.until(lambda: r.controlling(t_attack + 0.1), 15.0), f'{name}: control did not resume'
-        t_back = next(t for t, s in r.states if t > t_attack + 0.1 and s.hold_reason == 0 and s.resume_phase == 0)
+        assert r.until(lambda: back_in_control(r, t_attack) is not None, 15.0), f'{name}: control did not resume'
+        t_back = back_in_control(r, t_attack)
         ms, safe, _, full = outcome(r, t_attack, t_back)
         states = [s for t, s in r.states if t_attack <= t < t_back]
         reasons = sorted({s.hold_reason for s in states})

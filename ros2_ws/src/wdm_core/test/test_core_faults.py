@@ -137,14 +137,18 @@ def test_a_brief_stale_gap_carries_on_and_a_long_one_is_a_fault():
         assert fr.hold((300 + k) * T, HOLD_STALE).result is None and not ctl.adapting
     assert ctl.beta == beta                                # no rollback
     out = fr.step(306 * T, math.radians(12.0), True)
-    assert out.result is not None and out.phase == PHASE_RUN and ctl.adapting     # no ramp
+    assert out.result is not None and out.phase == PHASE_RUN and not out.result.updated     # no ramp
     assert fr.faults == 0 and fr.holds == 1
-    run(fr, 307 * T, 3)
+    run(fr, 307 * T, 8)
+    assert not ctl.adapting                                # the restarted estimator settles first
+    run(fr, 315 * T, 1)
+    assert ctl.adapting
+    beta = list(ctl.beta)
     for k in range(20):                                    # 0.33 s stale: a fault
-        fr.hold((310 + k) * T, HOLD_STALE)
+        fr.hold((320 + k) * T, HOLD_STALE)
     assert fr.faults == 1 and fr.fault
     # rolled back over the last 0.5 s of control steps: the brief gap did not cut that history short
-    assert ctl.beta == list(outs[-32 + 4].result.beta)
+    assert ctl.beta == list(outs[-32 + 10].result.beta) and ctl.beta != beta
     assert fr.step(331 * T, math.radians(12.0), True).result is None     # recovering, then the ramp
 
 

@@ -5,7 +5,8 @@
 - ``hold(t, reason)``: the step cannot run (stale or future sample, rejected sample, the source's fault
   mark, a failed step).  The command is the safe phi and adaptation is frozen at once.
 - A *brief gap* (only stale samples, for at most ``brief_gap_s``: a stalled process on a loaded host)
-  ends at the next fresh sample: control and adaptation carry on, nothing else changes.
+  ends at the next fresh sample: control carries on at once; the estimator restarts (its history
+  spans the gap) and adaptation waits for ``resume_samples`` fresh samples (no wind-up on bad rates).
 - Anything else is a *fault*: the estimates go back to their value ``rollback_s`` of control steps
   before (brief gaps not counted) (undoing what a fault the source detects only after a window, e.g. a frozen encoder after
   ``frozen_window_s``, fed into them) and the estimator is reset.  Every hold restarts the count of
@@ -134,13 +135,14 @@ class FaultResume:
         self.fault = False                 # this hold is a fault (not a brief gap)
         self.faults = 0                    # holds that were faults
         self._hold_t0 = math.nan           # controller time the hold began, s
+        self.settling = 0                  # after a brief gap: fresh samples still to see before adapting
         self._history: deque = deque(maxlen=max(1, int(math.ceil(cfg.rollback_s / cfg.period)) + 1))
 
     # -- operator
     def set_adapting(self, flag: bool) -> None:
         """Adaptation on/off as the operator wants it; applied at once unless holding or ramping."""
         self.user_adapting = bool(flag)
-        if self.phase == PHASE_RUN:
+        if self.phase == PHASE_RUN and self.settling == 0:
             self.controller.adapting = self.user_adapting
 
     def reset_estimates(self) -> None:
@@ -195,9 +197,10 @@ class FaultResume:
             self._check_gap(t)
             if not self.started:
                 self.phase = PHASE_RUN
-            elif not self.fault:               # a brief gap: carry on
+            elif not self.fault:               # a brief gap: carry on, adapt again once the estimator settled
                 self.phase = PHASE_RUN
-                ctl.adapting = self.user_adapting
+                ctl.estimator.reset()
+                self.settling = self.cfg.resume_samples
             else:
                 if new_sample:
                     ctl.estimator.update(theta)
@@ -218,6 +221,10 @@ class FaultResume:
                 and math.isfinite(ctl.inertia_ratio)):
             return self.hold(t, HOLD_STEP_ERROR, f'non-finite command or estimate (phi {res.phi!r}, beta {ctl.beta!r})')
         self.started = True
+        if self.settling > 0 and self.phase == PHASE_RUN:
+            self.settling -= 1 if new_sample else 0
+            if self.settling == 0:
+                ctl.adapting = self.user_adapting
         if self.phase == PHASE_RAMP and t >= self.ramp_end:
             self.phase = PHASE_RUN
             ctl.adapting = self.user_adapting

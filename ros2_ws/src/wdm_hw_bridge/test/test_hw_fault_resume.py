@@ -151,6 +151,9 @@ class Loop:
 def fault_and_resume(loop, fault, t_inject):
     """Inject ``fault`` at controller time t_inject, clear, reset, wait for the resume; return a dict."""
     assert loop.until(lambda: loop.t() >= t_inject, PERIOD + 30.0), 'the run stalled'
+    # inject while controlling (a starved process may be in a brief hold just now)
+    assert loop.until(lambda: loop.states[-1].hold_reason == 0 and loop.states[-1].resume_phase == 0, 5.0), \
+        'not in control at the injection time'
     t_inj = loop.t()
     beta0 = list(loop.ests[-1].beta)
     request_fault(loop.info, {'freeze': 'freeze 0', 'corrupt': 'corrupt 0.6', 'disconnect': 'disconnect 1.0'}[fault])
@@ -245,7 +248,7 @@ def run_checked(tmp_path, mode, faults):
         print(f'{mode}: run disturbed (emulator gap {gap:.3f} s, {unasked} fault(s) latched unasked, unplanned '
               f"holds {[r['held_in_windows'] for r in results]}; {error}): running again")
     print(f'{mode}: emulator gap {gap:.3f} s, {unasked} fault(s) latched unasked')
-    if disturbed and (error is not None or any(r['post_rms'] > RMS_RATIO * r['pre_rms'] for r in results)):
+    if disturbed:
         pytest.skip(f'{mode}: both runs disturbed by the machine (emulator loop gap {gap:.3f} s, {unasked} '
                     f'fault(s) the bridge latched unasked): they say nothing about the resume; '
                     'test_hw_fault_sequence_sim.py checks the same sequences in simulated time')
