@@ -9,8 +9,11 @@ then adaptation).  Asserted for each fault:
 - the tracking RMS over a window of WINDOW_S right after the resume is within 10 % of the RMS over the
   same maneuver phase one cycle (16.7 s) earlier, before the fault (so within one maneuver cycle).
 
-The default run does one fault (serial, freeze); the full sequences (freeze, corrupt, disconnect on both
-emulators, ~3 min) run with WDM_FAULTS_LONG=1: ``scripts/fault_suite.sh``."""
+Real time, 50 s to 4 min: these run with WDM_FAULTS_LONG=1 (``scripts/fault_suite.sh``), not in the default
+test run, whose fault budget goes to the deterministic test_hw_fault_sequence_sim.py (the same sequences,
+the same code, simulated time) and the controller's DDS attacks.  A run disturbed by the machine (emulator
+loop gap > 0.1 s, a fault the bridge latched unasked, a hold inside a window) is repeated once and, if
+disturbed again, skipped with the reason."""
 
 import math
 import os
@@ -257,8 +260,9 @@ def run_checked(tmp_path, mode, faults):
     check(mode, results)
 
 
+@pytest.mark.skipif(not LONG, reason='real-time fault test (~50 s): WDM_FAULTS_LONG=1, scripts/fault_suite.sh')
 def test_freeze_reset_resume_serial(tmp_path):
-    """The default run's case: encoder freeze on the serial board, reset, resume."""
+    """The shortest case: encoder freeze on the serial board, reset, resume."""
     run_checked(tmp_path, 'serial', ['freeze'])
 
 
