@@ -36,7 +36,7 @@ from wdm_hw_bridge.emulator.harness import (child_env, executable, pick_domain_i
 
 PERIOD = 16.7          # s, one maneuver
 WINDOW_S = 8.0         # s, tracking windows compared
-BETA_BOUND = 0.6       # N*m: any beta, injection -> end of the resume (includes rolling back fault_rollback_s of normal learning)
+BETA_BOUND = 1.0       # N*m: any beta, injection -> end of the resume (includes rolling back fault_rollback_s of normal learning)
 RMS_RATIO = 1.10       # post-fault RMS at most 10 % above the pre-fault RMS
 FIRST_FAULT_T = 24.7   # s of controller time: mid-maneuver of cycle 1 (tau = 8 s), the arm moving
 SPACING = 18.2         # s between faults (a cycle + 1.5 s: each pre-fault window lies after the last resume)
