@@ -4,6 +4,7 @@ The message definitions come from the installed wdm_msgs (AMENT_PREFIX_PATH); th
 written exactly like a recorded one, so compare/validate_model read it the same way.
 """
 
+import dataclasses
 from pathlib import Path
 from typing import Dict, Optional, Sequence
 
@@ -13,7 +14,7 @@ from . import bagfile as bf
 from .decode import serializer_for
 
 RIG_QOS = bf.make_qos(1, 50, 1, 2)
-LATCHED_QOS = bf.make_qos(1, 1, 1, 1)
+_ZERO = {'float': 0.0, 'int': 0, 'bool': False, 'str': ''}   # ROS defaults of the scalar field types
 
 
 class SyntheticBag:
@@ -48,6 +49,9 @@ class SyntheticBag:
 
     def _write(self, topic: str, msgtype: str, qos: Dict, t: float, **fields) -> None:
         cls = self.store.types[msgtype]
+        for field in dataclasses.fields(cls):   # fields not given: the ROS default (0, false, '')
+            if field.name != 'header' and field.name not in fields and field.type in _ZERO:
+                fields[field.name] = _ZERO[field.type]
         msg = cls(header=self._header(t), **fields)
         cid = self._channel(topic, msgtype, qos)
         self.writer.write(cid, int(round(t * 1e9)), bytes(self.store.serialize_cdr(msg, msgtype)))
@@ -65,7 +69,7 @@ class SyntheticBag:
     def estimates(self, t: float, beta: Sequence[float], inertia_ratio: float,
                   inertia: float = 0.0) -> None:
         """One ParameterEstimates at time t (s)."""
-        self._write('/wdm/estimates', 'wdm_msgs/msg/ParameterEstimates', LATCHED_QOS, t,
+        self._write('/wdm/estimates', 'wdm_msgs/msg/ParameterEstimates', RIG_QOS, t,
                     beta=np.array(beta, dtype=np.float64), inertia_ratio=inertia_ratio,
                     inertia=inertia, adapting=True, in_deadband=False)
 
