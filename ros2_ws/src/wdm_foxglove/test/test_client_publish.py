@@ -67,6 +67,9 @@ async def _attempt(url, listener, seconds=2.0):
             await client.publish(2, _wing_cmd_cdr())
             await client.pump(0.05)
         await client.pump(0.5)
+        # the bridge's publishers while the client is still connected (it drops a client's
+        # publishers when the client leaves)
+        client.bridge_publishers_seen = listener.bridge_publishers()
         return client
     finally:
         await client.close()
@@ -81,6 +84,7 @@ def test_client_publish_refused_by_default_and_never_on_wing_cmd(procs, rclpy_co
         client = asyncio.run(_attempt(url, listener))
         assert 'clientPublish' not in client.server_info['capabilities']
         assert listener.chatter == [] and listener.wing_cmd == []
+        assert client.bridge_publishers_seen == [], bridge.log.read_text()
         assert listener.bridge_publishers() == [], bridge.log.read_text()
         bridge.terminate()
         bridge.wait(10)
@@ -92,7 +96,7 @@ def test_client_publish_refused_by_default_and_never_on_wing_cmd(procs, rclpy_co
         assert all(m.data == 'from foxglove' for m in listener.chatter)
         assert 'dropped a malformed message' in bridge.log.read_text()
         assert listener.wing_cmd == []
-        assert listener.bridge_publishers() == ['/foxglove_test/chatter']
+        assert client.bridge_publishers_seen == ['/foxglove_test/chatter']
         refusals = [s['message'] for s in client.status if s.get('level') == 2]
         assert any('/wdm/wing_cmd is never published' in m for m in refusals), client.status
     finally:
