@@ -1,7 +1,8 @@
 """A subscriber process for the player tests: `listen.py TOPIC pkg/msg/Type COUNT TIMEOUT_S`.
 
-Subscribes (reliable, volatile, depth 1000), prints 'ready' once its subscription exists,
-then one line per message: the message's serialized bytes in hex (raw subscription), and
+Subscribes (reliable, volatile, depth 1000) and announces its side of the match on /wdm/ready
+(wdm_ros.readiness, as the project's nodes do, so the player waits for it exactly), prints
+'ready' once its subscription exists, then one line per message: the message's serialized bytes in hex (raw subscription), and
 exits after COUNT messages or TIMEOUT_S seconds.
 """
 
@@ -18,11 +19,14 @@ def main() -> int:
     pkg, ns, name = msgtype.split('/')
     cls = getattr(importlib.import_module(f'{pkg}.{ns}'), name)
     rclpy.init()
-    node = rclpy.create_node('bags_test_listen', enable_rosout=False)
+    from wdm_ros.readiness import Announcer
+    node = rclpy.create_node('bags_test_listen_' + ''.join(c if c.isalnum() else '_' for c in topic),
+                             enable_rosout=False)
     got = []
-    node.create_subscription(cls, topic, lambda data: got.append(bytes(data)),
-                             QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
-                             raw=True)
+    sub = node.create_subscription(cls, topic, lambda data: got.append(bytes(data)),
+                                   QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+                                   raw=True)
+    Announcer(node, lambda: (sub,))
     print('ready', flush=True)
     end = time.monotonic() + timeout
     shown = 0

@@ -22,7 +22,7 @@ from typing import Dict, List, Optional, Tuple
 
 from . import bagfile as bf
 from .cliargs import split_ros_args
-from .player import play_once, publisher_qos, wait_for_discovered, wait_for_subscribers
+from .player import ReadyListener, play_once, publisher_qos, wait_for_discovered, wait_for_subscribers
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -162,8 +162,10 @@ def main(argv: Optional[List[str]] = None) -> int:
               f'{max(0.0, args.delay):.1f} s after the last match)', file=sys.stderr,
               flush=True)
         t_wait = time.monotonic()
+        ready = ReadyListener(node)
         seen, pending = wait_for_discovered(node, pubs, args.match_timeout, stop,
-                                            args.discovery, max(0.0, args.delay))
+                                            args.discovery, max(0.0, args.delay),
+                                            announced=ready.table, spin=ready.spin)
         print(f'play: {seen} subscriber(s) matched; waited {time.monotonic() - t_wait:.2f} s'
               + (f'; still unmatched on {", ".join(pending)}' if pending else ''),
               file=sys.stderr, flush=True)

@@ -37,16 +37,39 @@ def _compatible(offered, requested) -> bool:
                 offered.durability == DurabilityPolicy.VOLATILE)
 
 
+class ReadyListener:
+    """The /wdm/ready announcements (wdm_ros.readiness) as the player's wait sees them."""
+
+    def __init__(self, node) -> None:
+        from rclpy.executors import SingleThreadedExecutor
+        from wdm_ros.readiness import Announcements
+        self.announcements = Announcements(node)
+        self.executor = SingleThreadedExecutor(context=node.context)
+        self.executor.add_node(node)
+
+    def table(self) -> Dict[str, Dict[str, int]]:
+        """node name -> {topic: publishers its subscription has matched}."""
+        return self.announcements.table
+
+    def spin(self, seconds: float) -> None:
+        """Take announcements for up to ``seconds`` s."""
+        self.executor.spin_once(timeout_sec=seconds)
+
+
 def wait_for_discovered(node, pubs, timeout: float, stop, quiet_s: float = 1.5,
-                        settle_s: float = 0.5):
+                        settle_s: float = 0.5, announced=None, spin=None):
     """Wait until every publisher has matched each QoS-compatible subscription the graph
     shows on its topic (the subscribers already running when play starts).
 
-    Returns once another node has been discovered, all are matched, no new node or
-    subscription has appeared for ``quiet_s`` s (the running participants are still being
-    discovered) and the last match is ``settle_s`` s old (the subscriber's side of the
-    match, which the publisher cannot observe), or after ``timeout`` s (so an empty graph
-    costs the full timeout).  Returns (subscriptions seen, topics still unmatched).
+    Returns once another node has been discovered, all are matched (the publisher's side), no
+    new node or subscription has appeared for ``quiet_s`` s (the running participants are
+    still being discovered), every subscriber node that announces on /wdm/ready
+    (``announced()``: node name -> {topic: matched publishers}, wdm_ros.readiness) reports
+    the topic's publishers matched on its side too, and the last match is ``settle_s`` s old
+    (the subscriber's side of the match for nodes that do not announce, which the publisher
+    cannot observe); or after ``timeout`` s (so an empty graph costs the full timeout).
+    ``spin(seconds)`` services the node's subscriptions while waiting (else it sleeps).
+    Returns (subscriptions seen, topics still unmatched).
     """
     t0 = time.monotonic()
     last_change = last_match = t0
@@ -67,7 +90,7 @@ def wait_for_discovered(node, pubs, timeout: float, stop, quiet_s: float = 1.5,
             matched = pub.get_subscription_count()
             total += wanted
             state.append((wanted, matched))
-            if matched < wanted:
+            if matched < wanted or _unannounced(node, pub.topic_name, announced):
                 pending.append(pub.topic_name)
         if state != previous:
             if previous is None or any(w > pw for (w, _), (pw, _) in zip(state, previous)):
@@ -80,7 +103,24 @@ def wait_for_discovered(node, pubs, timeout: float, stop, quiet_s: float = 1.5,
         if nodes and not pending and now - last_change >= quiet_s and \
                 now - last_match >= settle_s:
             return total, pending
-        time.sleep(0.02)
+        if spin is not None:
+            spin(0.02)
+        else:
+            time.sleep(0.02)
+
+
+def _unannounced(node, topic: str, announced) -> bool:
+    """True while a subscriber node of ``topic`` that announces on /wdm/ready has not yet
+    matched, on its own (reader) side, every publisher of the topic the graph shows."""
+    if announced is None:
+        return False
+    table = announced()
+    need = node.count_publishers(topic)
+    for info in node.get_subscriptions_info_by_topic(topic):
+        got = table.get(info.node_name, {}).get(topic)
+        if got is not None and got < need:
+            return True
+    return False
 
 
 def wait_for_subscribers(pubs, timeout: float, stop, needed: int = 1) -> None:

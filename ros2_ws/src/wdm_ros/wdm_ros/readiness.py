@@ -152,6 +152,45 @@ class Announcer:
             {'node': self.node.get_name(), 'pid': os.getpid(), 'matched': state}, sort_keys=True)))
 
 
+def announcements_qos() -> QoSProfile:
+    """QoS of a /wdm/ready reader: RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 100 (every node's newest)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def parse_announcement(text: str) -> tuple:
+    """(node name, {topic: matched publisher count}) of one /wdm/ready message; ValueError if malformed."""
+    try:
+        ann = json.loads(text)
+        return str(ann['node']), {str(k): int(v) for k, v in ann['matched'].items()}
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise ValueError(f'malformed announcement on {READY}: {text!r}') from exc
+
+
+class Announcements:
+    """The newest /wdm/ready announcement of every node (``table``: node -> {topic: matched publishers}).
+
+    For tools that wait on the reader side of their subscribers without a gate of their own
+    (the bag player); ``on_change`` is called after each new announcement.
+    """
+
+    def __init__(self, node: Node, on_change: Callable[[], None] = lambda: None) -> None:
+        self.node = node
+        self.table: Dict[str, Dict[str, int]] = {}
+        self.on_change = on_change
+        self.sub = node.create_subscription(String, READY, self._on_ready, announcements_qos())
+
+    def _on_ready(self, msg: String) -> None:
+        try:
+            name, matched = parse_announcement(msg.data)
+        except ValueError as exc:
+            self.node.get_logger().warning(f'ignoring a {exc}')
+            return
+        self.table[name] = matched
+        self.on_change()
+
+
 class ReadyGate:
     """Opens (once, for good) when the handshake holds for ``publishers``; then calls ``on_open``.
 
@@ -170,20 +209,9 @@ class ReadyGate:
         if not self.wait_for:
             self.open = True
             return
-        self.sub = node.create_subscription(String, READY, self._on_ready,
-                                            QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                                                       reliability=ReliabilityPolicy.RELIABLE,
-                                                       durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.listener = Announcements(node, self.check)
+        self.announcements = self.listener.table
         self.timer = _poll_timer(node, self.check)
-
-    def _on_ready(self, msg: String) -> None:
-        try:
-            ann = json.loads(msg.data)
-            self.announcements[str(ann['node'])] = {str(k): int(v) for k, v in ann['matched'].items()}
-        except (ValueError, KeyError, TypeError, AttributeError):
-            self.node.get_logger().warning(f'ignoring a malformed announcement on {READY}: {msg.data!r}')
-            return
-        self.check()
 
     def _compatible_subs(self, pub) -> int:
         n = 0
