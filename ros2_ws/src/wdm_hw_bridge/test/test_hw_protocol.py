@@ -13,6 +13,28 @@ def test_crc_check_value():
     assert p.crc16_ccitt_false(b'') == 0xFFFF
 
 
+def _crc_firmware_reference(data: bytes) -> int:
+    """docs/serial_protocol.md's C crc16_ccitt_false, bit by bit (the firmware's side of the wire)."""
+    crc = 0xFFFF
+    for byte in data:
+        crc ^= byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+    return crc
+
+
+def test_crc_matches_the_documented_firmware_reference():
+    # binascii.crc_hqx (the host's CRC) against the spec's bitwise C routine, byte for byte
+    rng = random.Random(13)
+    cases = [b'', b'\x00', b'\xff' * 64, bytes(range(256))] + [rng.randbytes(rng.randrange(1, 65))
+                                                            for _ in range(500)]
+    for data in cases:
+        assert p.crc16_ccitt_false(data) == _crc_firmware_reference(data), data.hex()
+    # a running CRC over chunks equals the CRC of the whole
+    data = rng.randbytes(60)
+    assert p.crc16_ccitt_false(data[20:], p.crc16_ccitt_false(data[:20])) == p.crc16_ccitt_false(data)
+
+
 @pytest.mark.parametrize('data', [b'', b'\x00', b'\x00\x00', b'\x11\x22\x00\x33', bytes(range(1, 255)),
                                   bytes(range(256)) * 2, b'\x01' * 600])
 def test_cobs_round_trip(data):

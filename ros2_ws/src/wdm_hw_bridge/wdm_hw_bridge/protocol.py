@@ -13,6 +13,7 @@ microseconds (wrapping); pulse widths are u16 microseconds.
 
 from __future__ import annotations
 
+import binascii
 import struct
 from dataclasses import dataclass
 from typing import List, Optional, Tuple, Union
@@ -56,24 +57,14 @@ ENC_QUAD_ERROR = 0x04
 
 # ---------------------------------------------------------------- CRC and COBS
 
-def _make_crc_table() -> List[int]:
-    table = []
-    for byte in range(256):
-        crc = byte << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
-        table.append(crc & 0xFFFF)
-    return table
-
-
-_CRC_TABLE = _make_crc_table()
-
-
 def crc16_ccitt_false(data: bytes, crc: int = 0xFFFF) -> int:
-    """CRC-16/CCITT-FALSE of ``data`` (check value of b'123456789' is 0x29B1)."""
-    for byte in data:
-        crc = ((crc << 8) & 0xFFFF) ^ _CRC_TABLE[((crc >> 8) ^ byte) & 0xFF]
-    return crc
+    """CRC-16/CCITT-FALSE of ``data`` (check value of b'123456789' is 0x29B1).
+
+    The standard library's ``binascii.crc_hqx`` is this CRC (poly 0x1021, MSB
+    first, no reflection, xorout 0); CCITT-FALSE is it with the initial value
+    0xFFFF.  ``crc`` continues a running CRC over several chunks.
+    """
+    return binascii.crc_hqx(data, crc)
 
 
 def cobs_encode(data: bytes) -> bytes:
