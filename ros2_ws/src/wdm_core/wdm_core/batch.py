@@ -1,6 +1,6 @@
 """Headless batch runner: the plant and the adaptive controller in one loop, no DDS.
 
-The loop is the lockstep ROS run's, step for step (TEAM_NOTES "Lockstep protocol"):
+The loop is the lockstep ROS run's, step for step (docs/controller.md, "Batch runner = lockstep ROS run"):
 
     k = 0: the plant at rest at t_0 = 0
     repeat: sample at t_k (stamp rounded to ns) -> controller.step(t_k, encoder angle) -> phi

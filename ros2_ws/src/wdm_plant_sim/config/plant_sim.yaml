@@ -19,7 +19,7 @@ plant_sim:
     publish_rate_hz: 61.03        # real-time mode; 500 Hz and more work
     integration_rate_hz: 1000.0   # RK4 sub-step rate (>= 1 kHz)
     theta0_deg: 0.0               # initial pitch angle (at rest, servo at the trim incidence)
-    lockstep: false               # true: publish /clock, wait for each command (TEAM_NOTES protocol)
+    lockstep: false               # true: publish /clock, wait for each command (wdm_plant_sim/plant_sim.py docstring)
     step_period_s: 0.016385384237260364   # lockstep period, 1/61.03 s
     max_sim_time_s: 0.0           # 0 = unlimited; else exit 0 when reached
     ready_wait_for: ''            # lockstep: nodes whose /wdm/ready announcement the first sample waits for

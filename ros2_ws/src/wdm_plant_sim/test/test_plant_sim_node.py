@@ -1,6 +1,6 @@
 """Integration tests: the installed plant_sim executable as a process, driven over DDS by rclpy.
 
-Domain id: $WDM_TEST_DOMAIN_ID if set, else a random one in 100..200 (TEAM_NOTES).
+Domain id: $WDM_TEST_DOMAIN_ID if set, else a random one in 100..200 (scripts/test.sh sets it).
 """
 
 import math

@@ -2,9 +2,9 @@
 
 Real time (default): the plant is integrated up to the wall clock with the
 newest valid wing command held; /wdm/encoder and /wdm/wing_angle are published
-at publish_rate_hz, stamped with the sample time.  Lockstep (lockstep: true,
-the TEAM_NOTES protocol): at t_k = k * step_period it publishes /clock = t_k,
-then the samples stamped t_k, waits for the /wdm/wing_cmd stamped t_k, holds
+at publish_rate_hz, stamped with the sample time.  Lockstep (lockstep: true; the
+protocol of docs/controller.md, "Batch runner = lockstep ROS run"): at t_k = k * step_period
+it publishes /clock = t_k, then the samples stamped t_k, waits for the /wdm/wing_cmd stamped t_k, holds
 that phi to t_(k+1), and repeats; it exits 0 at max_sim_time_s.  With ready_wait_for set
 (scripts/experiment.sh sets it) the first sample waits for the start-up handshake of
 wdm_ros.readiness (every named consumer matched in both directions), so no consumer misses a
