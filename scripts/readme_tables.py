@@ -53,8 +53,11 @@ def render(node: str) -> str:
     lines = ['| parameter | default | range | description |', '|---|---|---|---|']
     for name, default, rng, description in _rows(node):
         text = str(description).replace('|', '\\|').replace('\n', ' ')
-        shown = repr(default).replace('|', '\\|')
-        lines.append(f'| `{name}` | `{shown}` | {rng} | {text} |')
+        if type(default).__name__ == 'Type':   # rclpy Parameter.Type: declared without a value
+            cell = f'unset ({default.name.lower()})'
+        else:
+            cell = '`' + repr(default).replace('|', '\\|') + '`'
+        lines.append(f'| `{name}` | {cell} | {rng} | {text} |')
     return '\n'.join(lines)
 
 

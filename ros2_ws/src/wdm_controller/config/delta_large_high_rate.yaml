@@ -6,7 +6,7 @@
 plant_sim:
   ros__parameters:
     plant_params: experiment    # Table 1 rig at 18.4 m/s
-    damping_scale: 1.5          # the node parameter replaces the file's value, so it is set here too
+    damping_scale: 1.5          # also the experiment set's value (kept explicit)
     test_model: delta_wing
     theta0_deg: 19.0            # at rest at the maneuver's initial angle
     lockstep: true

@@ -214,6 +214,43 @@ def test_plant_sim_config_defaults_and_overrides():
     assert plant.servo.phi == pytest.approx(m.equilibrium_phi(0.0, p, cfg.plant_model.test_model))
 
 
+# The parameters a plant parameter set also holds: only a value actually set replaces the set's.
+UNSET = {k: v for k, v in DEFAULTS.items() if k not in ('damping_scale', 'angle_offset_deg', 'stall_enabled')}
+
+
+@pytest.mark.parametrize('unset', [None, 'absent'])
+def test_plant_params_values_are_not_replaced_by_unset_parameters(unset, tmp_path):
+    def values(**kw):
+        extra = {} if unset == 'absent' else dict.fromkeys(('damping_scale', 'angle_offset_deg',
+                                                            'stall_enabled'))
+        return {**UNSET, **extra, **kw}
+    # plant_params: experiment alone runs with the experiment set's damping scale 1.5 (issue 13)
+    p = plant_sim_config(values(plant_params='experiment')).plant_model.p
+    assert p.damping_scale == 1.5 and p.angle_offset == 0.0 and p.u_inf == 18.4
+    p = plant_sim_config(values(plant_params='validation_fig4')).plant_model.p
+    assert p.damping_scale == 1.5 and p.angle_offset == pytest.approx(0.47 * DEG)
+    path = tmp_path / 'stall.yaml'
+    path.write_text('base: table1\nstall_enabled: true\n')
+    assert plant_sim_config(values(plant_params=str(path))).plant_model.p.stall_enabled is True
+    assert plant_sim_config(values()).plant_model.p == T1
+
+
+def test_plant_params_values_are_replaced_by_set_parameters(tmp_path):
+    path = tmp_path / 'stall.yaml'
+    path.write_text('base: table1\nstall_enabled: true\n')
+    cfg = plant_sim_config({**UNSET, 'plant_params': 'experiment', 'damping_scale': 1.0})
+    assert cfg.plant_model.p.damping_scale == 1.0
+    cfg = plant_sim_config({**UNSET, 'plant_params': 'experiment', 'damping_scale': 0.0})
+    assert cfg.plant_model.p.damping_scale == 0.0          # 0 is a value, not "unset"
+    p = plant_sim_config({**UNSET, 'plant_params': 'validation_fig4', 'angle_offset_deg': 0.0}).plant_model.p
+    assert p.angle_offset == 0.0 and p.damping_scale == 1.5
+    p = plant_sim_config({**UNSET, 'plant_params': str(path), 'stall_enabled': False}).plant_model.p
+    assert p.stall_enabled is False
+    with pytest.raises(ConfigError) as info:
+        plant_sim_config({**UNSET, 'plant_params': 'experiment', 'stall_enabled': 'yes'})
+    assert info.value.param == 'stall_enabled'
+
+
 @pytest.mark.parametrize('key, value', [
     ('inertia', -0.1), ('damping_scale', float('nan')), ('counts_per_rev', 0),
     ('test_model', 'x29'), ('plant_params', 'table9'), ('servo_min_deg', 50.0),

@@ -60,8 +60,9 @@ def plant_sim_config(values: Mapping[str, Any]) -> PlantSimConfig:
 
     Keys: plant_params (name or path), test_model (name or path), u_inf (m/s, 0 =
     the file's), q_inf (Pa, < 0 = derived from u_inf with the file's air
-    density), inertia (kg*m^2, 0 = the file's), damping_scale, angle_offset_deg,
-    stall_enabled (these replace the file's values), servo_rate_limit_deg_s,
+    density), inertia (kg*m^2, 0 = the file's); optional (absent or None = the parameter
+    set's value, else they replace it): damping_scale (-), angle_offset_deg (deg),
+    stall_enabled (bool); servo_rate_limit_deg_s,
     servo_min_deg, servo_max_deg, servo_time_constant_s, counts_per_rev,
     publish_rate_hz, integration_rate_hz, theta0_deg, lockstep, step_period_s,
     max_sim_time_s; optional (REALISM_DEFAULTS): turbulence_rms (N*m), turbulence_bandwidth_hz (Hz),
@@ -86,11 +87,15 @@ def plant_sim_config(values: Mapping[str, Any]) -> PlantSimConfig:
     inertia = _num(values, 'inertia')
     if inertia != 0.0:
         p = replace(p, inertia=inertia)
-    if not isinstance(values['stall_enabled'], bool):
-        raise ConfigError('stall_enabled', 'must be true or false')
-    p = replace(p, damping_scale=_num(values, 'damping_scale'),
-                angle_offset=math.radians(_num(values, 'angle_offset_deg')),
-                stall_enabled=values['stall_enabled'])
+    # Only a value actually set replaces the parameter set's (a default nobody set never does).
+    if values.get('damping_scale') is not None:
+        p = replace(p, damping_scale=_num(values, 'damping_scale'))
+    if values.get('angle_offset_deg') is not None:
+        p = replace(p, angle_offset=math.radians(_num(values, 'angle_offset_deg')))
+    if values.get('stall_enabled') is not None:
+        if not isinstance(values['stall_enabled'], bool):
+            raise ConfigError('stall_enabled', 'must be true or false')
+        p = replace(p, stall_enabled=values['stall_enabled'])
     try:
         p.validate()
     except ConfigError as exc:

@@ -8,9 +8,10 @@ plant_sim:
     u_inf: 0.0                    # m/s; 0 = the parameter file's speed (the experiments use 18.4)
     q_inf: -1.0                   # Pa; < 0 = derived from u_inf with the file's air density
     inertia: 0.0                  # kg m^2 of the manipulator; 0 = the file's value
-    damping_scale: 1.0            # scale on the induced angle (the paper's Figs. 4-5: 1.5)
-    angle_offset_deg: 0.0         # added to the measured pitch angle (the paper's 0.47)
-    stall_enabled: false          # NACA 0012 stall near 10.5 deg; off = linear lift
+    # damping_scale, angle_offset_deg, stall_enabled: not set here, so plant_params' values apply
+    # (table1: 1.0, 0.0 deg, false; experiment: damping 1.5).  Set one to replace the file's value:
+    # damping_scale (scale on the induced angle, the paper's Figs. 4-5: 1.5), angle_offset_deg
+    # (added to the measured pitch angle, the paper's 0.47), stall_enabled (NACA 0012 stall near 10.5 deg).
     servo_rate_limit_deg_s: 400.0
     servo_min_deg: -45.0
     servo_max_deg: 45.0

@@ -276,3 +276,22 @@ def test_invalid_parameters_refuse_to_start(tmp_path, param, value):
     text = log.read_text()
     assert rc == 2, text
     assert param in text and 'refusing to start' in text
+
+
+@pytest.mark.parametrize('params, expected', [
+    ({'plant_params': 'experiment'}, 'damping_scale=1.5 angle_offset=0 deg stall=False'),
+    ({'plant_params': 'validation_fig4'}, 'damping_scale=1.5 angle_offset=0.47 deg'),
+    ({'plant_params': 'experiment', 'damping_scale': 1.0, 'stall_enabled': True},
+     'damping_scale=1 angle_offset=0 deg stall=True'),
+])
+def test_parameter_set_values_apply_unless_a_parameter_is_set(tmp_path, params, expected):
+    # plant_sim.yaml leaves damping_scale, angle_offset_deg, stall_enabled unset: the set's values apply
+    # (issue 13: experiment's 1.5 was replaced by a 1.0 nobody set); a set parameter replaces them.
+    proc, log = start_plant(tmp_path, 'set_values', max_sim_time_s=0.1, **params)
+    try:
+        rc = proc.wait(timeout=20)
+    finally:
+        stop(proc)
+    text = log.read_text()
+    assert rc == 0, text
+    assert expected in text, text

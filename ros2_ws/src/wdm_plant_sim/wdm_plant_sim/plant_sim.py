@@ -15,6 +15,7 @@ import math
 import sys
 
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
@@ -37,11 +38,13 @@ SPECS = [
     ParamSpec('q_inf', -1.0, 'dynamic pressure, Pa (< 0 = from u_inf with the file\'s air density)',
               -1.0, 10000.0),
     ParamSpec('inertia', 0.0, 'manipulator inertia J, kg m^2 (0 = the file\'s value)'),
-    ParamSpec('damping_scale', 1.0, 'scale on the induced angle alpha_i (paper Figs. 4-5: 1.5)',
-              0.0, 10.0),
-    ParamSpec('angle_offset_deg', 0.0, 'offset added to the measured pitch angle, deg (paper: 0.47)',
-              -10.0, 10.0),
-    ParamSpec('stall_enabled', False, 'NACA 0012 stall model (off = linear lift)'),
+    # No default: unset = the parameter set's value (wdm_core.sim_config); set = replaces it.
+    ParamSpec('damping_scale', Parameter.Type.DOUBLE, 'scale on the induced angle alpha_i (paper Figs. 4-5: '
+              '1.5); unset = the parameter set\'s value', 0.0, 10.0),
+    ParamSpec('angle_offset_deg', Parameter.Type.DOUBLE, 'offset added to the measured pitch angle, deg '
+              '(paper: 0.47); unset = the parameter set\'s value', -10.0, 10.0),
+    ParamSpec('stall_enabled', Parameter.Type.BOOL, 'NACA 0012 stall model (false = linear lift); '
+              'unset = the parameter set\'s value'),
     ParamSpec('servo_rate_limit_deg_s', 400.0, 'servo rate limit, deg/s', 1.0, 10000.0),
     ParamSpec('servo_min_deg', -45.0, 'servo travel, lower limit, deg', -90.0, 90.0),
     ParamSpec('servo_max_deg', 45.0, 'servo travel, upper limit, deg', -90.0, 90.0),

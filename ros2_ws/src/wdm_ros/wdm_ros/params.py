@@ -6,6 +6,7 @@ from typing import Any, Optional, Sequence
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange,
                                 ParameterDescriptor)
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 
 @dataclass(frozen=True)
@@ -15,6 +16,10 @@ class ParamSpec:
     ``min_value``/``max_value`` become a FloatingPointRange (float default) or an
     IntegerRange (int default); rclpy then rejects out-of-range values at
     start-up and on set.  ``read_only`` parameters cannot change after start.
+    A ``default`` that is a ``rclpy.parameter.Parameter.Type`` (e.g. ``Parameter.Type.DOUBLE``)
+    declares the parameter with that type and no value: it is unset (``None`` from
+    ``declare_params``) unless a params file or ``-p`` sets it, so the node can tell "set"
+    from "left alone" (a parameter-file value is never replaced by a default nobody set).
     """
 
     name: str
@@ -29,9 +34,10 @@ def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
     desc = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
     if spec.min_value is None and spec.max_value is None:
         return desc
-    if isinstance(spec.default, bool):
-        raise ValueError(f'parameter {spec.name!r}: a bool cannot have a range')
-    if isinstance(spec.default, int):
+    kind = spec.default if isinstance(spec.default, Parameter.Type) else None
+    if isinstance(spec.default, bool) or kind not in (None, Parameter.Type.INTEGER, Parameter.Type.DOUBLE):
+        raise ValueError(f'parameter {spec.name!r}: only an int or float parameter can have a range')
+    if kind == Parameter.Type.INTEGER or (kind is None and isinstance(spec.default, int)):
         desc.integer_range = [IntegerRange(
             from_value=int(spec.min_value if spec.min_value is not None else -(2**63)),
             to_value=int(spec.max_value if spec.max_value is not None else 2**63 - 1),
@@ -46,6 +52,8 @@ def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
 
 def declare_params(node: Node, specs: Sequence[ParamSpec]) -> dict:
     """Declare every spec on ``node`` and return ``{name: value}`` as set (file, CLI or default).
+
+    A spec declared with a type and no default (``Parameter.Type``) that nobody set gives ``None``.
 
     A value outside its range makes rclpy raise
     ``rclpy.exceptions.InvalidParameterValueException``; ``run_node`` turns that
