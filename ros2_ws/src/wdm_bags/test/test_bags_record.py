@@ -13,7 +13,7 @@ from wdm_bags import bagfile as bf
 
 rclpy = pytest.importorskip('rclpy')
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa
-from rclpy.serialization import serialize_message  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
 RIG_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                      reliability=ReliabilityPolicy.RELIABLE,
@@ -50,6 +50,16 @@ def _same_payload(recorded: bytes, sent: bytes) -> bool:
     pad = len(recorded) - len(sent)
     return (recorded[:len(sent)] == sent and 0 <= pad < 4 and recorded[len(sent):] == bytes(pad)
             and len(recorded) % 4 == 0)
+
+
+def _same_message(recorded: bytes, msg) -> bool:
+    """The recorded bytes decode to exactly ``msg`` and are its serialized length plus only the
+    DDS padding to a multiple of 4.  Compared decoded, not byte for byte: rclpy's
+    serialize_message leaves the alignment padding inside the CDR stream (after a string, before
+    an int64) uninitialized, so those bytes differ from call to call (the wire's are zeros)."""
+    sent = bytes(serialize_message(msg))
+    pad = len(recorded) - len(sent)
+    return deserialize_message(recorded, type(msg)) == msg and 0 <= pad < 4 and len(recorded) % 4 == 0
 
 
 def _encoder_msgs(n):
@@ -99,7 +109,7 @@ def test_record_reads_back_the_same_bytes(tmp_path, exe, ros_env, rclpy_context,
     reader = bf.BagReader(bag)
     got = list(reader.messages())
     assert len(got) == len(msgs)
-    assert all(_same_payload(g.data, bytes(serialize_message(m))) for g, m in zip(got, msgs))
+    assert all(_same_message(g.data, m) for g, m in zip(got, msgs))
     # log time = receive time (system clock), not the header stamp
     assert all(t_start <= m.log_time <= time.time_ns() for m in got)
     info = reader.topics['/wdm/encoder']
@@ -154,7 +164,7 @@ def test_kill_9_then_recover_loses_at_most_about_a_second(tmp_path, exe, ros_env
     got = list(reader.messages())
     n = len(got)
     assert n > 0
-    assert all(_same_payload(g.data, bytes(serialize_message(m))) for g, m in zip(got, msgs))
+    assert all(_same_message(g.data, m) for g, m in zip(got, msgs))
     # What was lost is only what was sent in the last second or so before the kill.
     lost_window_s = (t_kill - sent_at[n - 1]) / 1e9 if n < len(sent_at) else 0.0
     assert lost_window_s <= 1.2, f'lost {len(sent_at) - n} messages ({lost_window_s:.2f} s)'
