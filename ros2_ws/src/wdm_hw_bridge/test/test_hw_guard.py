@@ -160,7 +160,10 @@ def test_killed_guard_restarted_hung_bridge_guard_takes_over_and_orderly_stop(sy
         assert gb.read_pwm(info, 'duty_cycle') == SAFE_NS
         text = log_path.read_text()
         assert 'no heartbeat from the bridge for 1 s' in text
-        assert 'encoder fault, servo safe, encoder samples marked fault: device lost: servo guard took over' in text
+        # the fault the bridge latches first on waking: the guard's trip, or (the emulated arm moved on
+        # while the bridge was stopped) an implausible jump of the encoder; either holds it safe
+        assert 'encoder fault, servo safe, encoder samples marked fault: ' in text
+        assert ('device lost: servo guard took over' in text or 'implausible jump' in text), text[-2000:]
         assert len(guard_pids(root)) == 1               # a new guard watches the bridge again
     finally:
         os.kill(bridge.pid, signal.SIGCONT)
