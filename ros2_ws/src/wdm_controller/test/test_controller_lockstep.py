@@ -182,16 +182,6 @@ def test_batch_runner_agrees_with_lockstep_ros_run(long_run):
     assert worst <= 1e-6, worst
 
 
-@pytest.fixture
-def cpu_load():
-    """Two CPU-bound processes beside the test (the team's load standard), ended afterwards."""
-    procs = [subprocess.Popen(['sh', '-c', 'while :; do :; done']) for _ in range(2)]
-    yield procs
-    for p in procs:
-        p.kill()
-        p.wait()
-
-
 def test_ten_lockstep_runs_under_load_record_every_step(tmp_path, cpu_load):
     env = _env()
     res = _batch(LOAD_DURATION)

@@ -118,15 +118,6 @@ def test_late_joiner_of_an_idle_controller_gets_exactly_the_last_step(tmp_path):
             _stop(ctl)
 
 
-@pytest.fixture
-def cpu_load():
-    procs = [subprocess.Popen(['sh', '-c', 'while :; do :; done']) for _ in range(2)]
-    yield procs
-    for p in procs:
-        p.kill()
-        p.wait()
-
-
 def test_late_joiner_of_a_live_controller_gets_the_newest_and_live_subscribers_every_update(tmp_path, cpu_load):
     import rclpy
     import rclpy.executors
