@@ -16,7 +16,8 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from wdm_ros.config_check import check_params_file, check_ros_args, unknown_parameter_error
-from wdm_ros.params import ParamSpec, declare_params
+from wdm_core.schema import Param, Schema
+from wdm_ros.params import declare
 from wdm_ros.run import spin_until_done
 
 WAKEUPS = 600
@@ -97,7 +98,8 @@ def test_spin_until_done_returns_when_another_thread_completes_the_future(contex
 
 # ----------------------------------------------------------------- parameter names, params files
 
-SPECS = [ParamSpec('publish_rate_hz', 61.03, 'rate, Hz', 0.1, 1e4), ParamSpec('theta0_deg', 0.0, 'deg')]
+SPECS = Schema('cfg_probe', [Param('publish_rate_hz', 61.03, 'rate', unit='Hz', min=0.1, max=1e4),
+                             Param('theta0_deg', 0.0, 'angle', unit='deg')])
 
 
 def test_unknown_parameter_names_the_closest_declared(context):
@@ -105,7 +107,7 @@ def test_unknown_parameter_names_the_closest_declared(context):
         Parameter('publish_rate', value=5.0), Parameter('use_sim_time', value=False),
         Parameter('qos_overrides./wdm/encoder.publisher.depth', value=5)])
     try:
-        declare_params(node, SPECS)
+        declare(node, SPECS)
         msg = unknown_parameter_error(node)
     finally:
         node.destroy_node()
@@ -117,7 +119,7 @@ def test_declared_overrides_pass(context):
     node = Node('cfg_probe_ok', context=context, parameter_overrides=[
         Parameter('publish_rate_hz', value=5.0), Parameter('use_sim_time', value=False)])
     try:
-        declare_params(node, SPECS)
+        declare(node, SPECS)
         assert unknown_parameter_error(node) is None
     finally:
         node.destroy_node()

@@ -81,10 +81,19 @@ def _reserved(name: str) -> bool:
     return name in ROS_RESERVED or name.startswith(ROS_RESERVED_PREFIXES)
 
 
+def _declared(node) -> List[str]:
+    """The parameter names of ``node``: its schema's (wdm_ros.params.SchemaParams), else those it declared."""
+    schema = getattr(node, 'param_schema', None)
+    if schema is not None:
+        return list(schema.names)
+    return [n for n in node.list_parameters([], 0).names if not _reserved(n)]
+
+
 def unknown_parameters(node) -> List[str]:
-    """Names set for ``node`` (params files, ``-p``, overrides) that it has not declared, sorted."""
+    """Names set for ``node`` (params files, ``-p``, overrides) that it does not declare, sorted."""
     overrides = getattr(node, '_parameter_overrides', None) or {}   # rclpy keeps them only here
-    return sorted(n for n in overrides if not _reserved(n) and not node.has_parameter(n))
+    declared = set(_declared(node))
+    return sorted(n for n in overrides if not _reserved(n) and n not in declared and not node.has_parameter(n))
 
 
 def unknown_parameter_error(node) -> Optional[str]:
@@ -93,7 +102,7 @@ def unknown_parameter_error(node) -> Optional[str]:
     unknown = unknown_parameters(node)
     if not unknown:
         return None
-    declared = [n for n in node.list_parameters([], 0).names if not _reserved(n)]
+    declared = _declared(node)
     parts = []
     for name in unknown:
         close = difflib.get_close_matches(name, declared, n=1, cutoff=0.0)
