@@ -7,7 +7,6 @@ With ready_wait_for set, the first command waits for the start-up handshake of
 wdm_ros.readiness (lockstep: scripts/experiment.sh sets it).  Ends by itself (exit 0) after duration_s.  Parameters: config/excitation.yaml.
 """
 
-import math
 import sys
 
 from rclpy.node import Node
@@ -15,64 +14,37 @@ from rclpy.task import Future
 
 from wdm_core.errors import ConfigError
 from wdm_msgs.msg import EncoderReading, WingCommand
-from wdm_ros.params import ParamSpec, declare_params
+from wdm_ros.params import SchemaParams
 from wdm_ros.readiness import Announcer, ReadyGate, parse_wait_for
 from wdm_ros.run import run_node
 from wdm_ros.time import from_stamp
 from wdm_ros.topics import ENCODER, WING_CMD, rig_qos
 
-from .excitation_signal import Excitation
+from .excitation_signal import SCHEMA, excitation
 
-SPECS = [
-    ParamSpec('offset_deg', 0.0, 'mean wing incidence phi (deg)', -45.0, 45.0),
-    ParamSpec('amplitudes_deg', [4.0, 3.0, 2.0], 'amplitude of each sine (deg)'),
-    ParamSpec('frequencies_hz', [0.2, 0.7, 1.4], 'frequency of each sine (Hz)'),
-    ParamSpec('phases_deg', [0.0, 60.0, 150.0], 'phase of each sine (deg); [] = all 0'),
-    ParamSpec('duration_s', 30.0, 'length of the excitation (s); the node then exits', 0.1, 3600.0),
-    ParamSpec('ramp_s', 2.0, 'raised-cosine fade in/out (s)', 0.0, 600.0),
-    ParamSpec('trigger', 'timer',
-              "'timer' (real time, rate_hz) or 'sample' (one per encoder sample)"),
-    ParamSpec('rate_hz', 61.03, 'command rate in timer mode (Hz)', 1.0, 1000.0),
-    ParamSpec('min_subscribers', 1, 'start only once /wdm/wing_cmd has this many subscribers '
-              '(plant or servo bridge, + 1 for a recorder), so no command goes unrecorded',
-              0, 100),
-    ParamSpec('ready_wait_for', '', 'comma-separated node names (e.g. plant_sim,state_recorder,'
-              'wdm_bag_recorder) whose /wdm/ready announcement the first command waits for, /wdm/wing_cmd '
-              'matched in both directions (wdm_ros.readiness); empty = only min_subscribers'),
-]
-
-
-class ExcitationNode(Node):
+class ExcitationNode(SchemaParams, Node):
     """Publishes the excitation; completes done_future at the end."""
 
     def __init__(self) -> None:
         super().__init__('excitation')
-        v = declare_params(self, SPECS)
-        if v['trigger'] not in ('timer', 'sample'):
-            raise ConfigError('trigger', "must be 'timer' or 'sample'")
-        phases = v['phases_deg'] if v['phases_deg'] else []
-        self.signal = Excitation(
-            offset=math.radians(v['offset_deg']),
-            amplitudes=tuple(math.radians(a) for a in v['amplitudes_deg']),
-            frequencies=tuple(float(f) for f in v['frequencies_hz']),
-            phases=tuple(math.radians(p) for p in phases),
-            duration=float(v['duration_s']), ramp=float(v['ramp_s'])).validate()
+        v = self.declare_schema(SCHEMA)   # wdm_bags.excitation_signal: SI fields, validated
+        self.signal = excitation(v)
         self.done_future = Future()
         self.t_first = None
-        self.min_subscribers = int(v['min_subscribers'])
+        self.min_subscribers = v.min_subscribers
         self.waiting_logged = False
         try:
-            wait_for = parse_wait_for(v['ready_wait_for'])
+            wait_for = parse_wait_for(v.ready_wait_for)
         except ValueError as exc:
             raise ConfigError('ready_wait_for', str(exc)) from None
         self.pending = None   # the newest sample's stamp while the handshake is not complete
         self.pub = self.create_publisher(WingCommand, WING_CMD, rig_qos())
         self.gate = ReadyGate(self, (self.pub,), wait_for, on_open=self.on_gate_open)
-        if v['trigger'] == 'sample':
+        if v.trigger == 'sample':
             sub = self.create_subscription(EncoderReading, ENCODER, self.on_sample, rig_qos())
             self.announcer = Announcer(self, lambda: (sub,))
         else:
-            self.create_timer(1.0 / v['rate_hz'], self.on_timer)
+            self.create_timer(1.0 / v.rate_hz, self.on_timer)
 
     def ready(self) -> bool:
         """True once enough subscribers are matched (checked until the first command)."""

@@ -3,7 +3,7 @@
 phi(t) = phi_offset + sum_i amplitude_i * sin(2 pi f_i t + phase_i), faded in and out over
 ``ramp_s`` (a raised-cosine window) so the run starts and ends at the offset.  The paper
 applied "an input containing several frequencies" to the servo (Figs. 3-5).  Pure Python.
-Units: rad, s, Hz.
+Units: rad, s, Hz.  :data:`SCHEMA`: the excitation node's parameters (one declaration each).
 """
 
 import math
@@ -11,6 +11,31 @@ from dataclasses import dataclass
 from typing import Tuple
 
 from wdm_core.errors import ConfigError
+from wdm_core.schema import Param, Schema
+
+#: The excitation node's parameters (wdm_core.schema; all read-only).
+SCHEMA = Schema('excitation', (
+    Param('offset_deg', 0.0, 'mean wing incidence phi', unit='deg', min=-45.0, max=45.0),
+    Param('amplitudes_deg', [4.0, 3.0, 2.0], 'amplitude of each sine', unit='deg'),
+    Param('frequencies_hz', [0.2, 0.7, 1.4], 'frequency of each sine', unit='Hz'),
+    Param('phases_deg', [0.0, 60.0, 150.0], 'phase of each sine; [] = all 0', unit='deg'),
+    Param('duration_s', 30.0, 'length of the excitation; the node then exits', unit='s', min=0.1, max=3600.0),
+    Param('ramp_s', 2.0, 'raised-cosine fade in/out', unit='s', min=0.0, max=600.0),
+    Param('trigger', 'timer', "'timer' (real time, rate_hz) or 'sample' (one per encoder sample)",
+          choices=('timer', 'sample')),
+    Param('rate_hz', 61.03, 'command rate in timer mode', unit='Hz', min=1.0, max=1000.0),
+    Param('min_subscribers', 1, 'start only once /wdm/wing_cmd has this many subscribers (plant or servo bridge, '
+          '+ 1 for a recorder), so no command goes unrecorded', min=0, max=100),
+    Param('ready_wait_for', '', 'comma-separated node names (e.g. plant_sim,state_recorder,wdm_bag_recorder) whose '
+          '/wdm/ready announcement the first command waits for, /wdm/wing_cmd matched in both directions '
+          '(wdm_ros.readiness); empty = only min_subscribers'),
+), checks=(lambda s: excitation(s).validate(),), settings_name='ExcitationSettings')
+
+
+def excitation(s) -> 'Excitation':
+    """The Excitation of the node's settings ``s`` (SCHEMA.settings_type: fields in rad, Hz, s); not validated."""
+    return Excitation(offset=s.offset, amplitudes=tuple(s.amplitudes), frequencies=tuple(s.frequencies_hz),
+                      phases=tuple(s.phases), duration=s.duration_s, ramp=s.ramp_s)
 
 
 @dataclass(frozen=True)

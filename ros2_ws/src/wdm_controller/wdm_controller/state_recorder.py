@@ -15,7 +15,8 @@ from wdm_msgs.msg import ControllerState, ParameterEstimates, WingCommand
 
 from wdm_core.errors import ConfigError
 from wdm_ros import topics
-from wdm_ros.params import ParamSpec, declare_params
+from wdm_core.schema import Param, Schema
+from wdm_ros.params import SchemaParams
 from wdm_ros.readiness import Announcer
 from wdm_ros.run import run_node
 from wdm_ros.time import stamp_to_ns
@@ -24,11 +25,14 @@ STATE_FIELDS = ('theta_d', 'theta_d_dot', 'theta_d_ddot', 'theta', 'theta_dot', 
                 'xi', 'phi_cmd', 'maneuver_cycle', 'sample_age')
 
 
-class StateRecorder(Node):
+#: The state_recorder node's parameter (wdm_core.schema).
+SCHEMA = Schema('state_recorder', (Param('out_dir', '', 'Directory for the CSV files (created)'),))
+
+
+class StateRecorder(SchemaParams, Node):
     def __init__(self) -> None:
         super().__init__('state_recorder')
-        values = declare_params(self, [ParamSpec('out_dir', '', 'Directory for the CSV files (created)')])
-        out = values['out_dir']
+        out = self.declare_schema(SCHEMA).out_dir
         if not out:
             raise ConfigError('out_dir', 'give the directory for the CSV files (-p out_dir:=DIR)')
         os.makedirs(out, exist_ok=True)

@@ -17,13 +17,55 @@ from wdm_core.errors import ConfigError
 from wdm_core.model import PlantModel, equilibrium_phi
 from wdm_core.params import load_plant_params, load_test_model
 from wdm_core.plant import Plant, Realism
+from wdm_core.schema import Param, Schema
 from wdm_core.servo import ServoParams
 
 DEFAULT_STEP_PERIOD = 1.0 / 61.03  # s, the paper's T = 0.0164 s (61.03 Hz)
 
-#: Plant realism parameters (plant_sim names), off by default (wdm_core.plant.Realism).
-REALISM_DEFAULTS = {'turbulence_rms': 0.0, 'turbulence_bandwidth_hz': 1.0, 'encoder_jitter_counts': 0.0,
-                    'noise_seed': 0}
+#: The plant_sim node's parameters: one declaration each (wdm_core.schema); all read-only.  A parameter that
+#: replaces a value of the plant parameter set (``plant_params``) is either declared unset (damping_scale,
+#: angle_offset_deg, stall_enabled: unset = the set's value) or has an explicit "the file's" value (u_inf 0,
+#: q_inf < 0, inertia 0), so a default nobody set never replaces the data file's value.
+PARAMS: tuple[Param, ...] = (
+    Param('plant_params', 'table1', 'plant parameter set: wdm_core data name (table1, experiment, validation_fig4) '
+          'or a YAML path'),
+    Param('test_model', 'none', 'test model: none, delta_wing, f18, or a YAML path'),
+    Param('u_inf', 0.0, "tunnel speed (0 = the parameter file's)", unit='m/s', min=0.0, max=100.0),
+    Param('q_inf', -1.0, "dynamic pressure (< 0 = from u_inf with the file's air density)", unit='Pa',
+          min=-1.0, max=10000.0),
+    Param('inertia', 0.0, "manipulator inertia J (0 = the file's value)", unit='kg*m^2', min=0.0, max=100.0),
+    Param('damping_scale', None, "scale on the induced angle alpha_i (paper Figs. 4-5: 1.5); unset = the parameter "
+          "set's value", kind='float', min=0.0, max=10.0),
+    Param('angle_offset_deg', None, "offset added to the measured pitch angle (paper: 0.47); unset = the parameter "
+          "set's value", kind='float', unit='deg', min=-10.0, max=10.0),
+    Param('stall_enabled', None, "NACA 0012 stall model (false = linear lift); unset = the parameter set's value",
+          kind='bool'),
+    Param('servo_rate_limit_deg_s', 400.0, 'servo rate limit', unit='deg/s', min=1.0, max=10000.0),
+    Param('servo_min_deg', -45.0, 'servo travel, lower limit', unit='deg', min=-90.0, max=90.0),
+    Param('servo_max_deg', 45.0, 'servo travel, upper limit', unit='deg', min=-90.0, max=90.0),
+    Param('servo_time_constant_s', 0.02, 'servo first-order lag (0 = none)', unit='s', min=0.0, max=1.0),
+    Param('counts_per_rev', 2048, 'pitch encoder counts per revolution', unit='counts', min=1, max=1 << 30),
+    Param('publish_rate_hz', 61.03, 'encoder publish rate in real-time mode', unit='Hz', min=0.1, max=10000.0),
+    Param('integration_rate_hz', 1000.0, 'minimum RK4 sub-step rate (fixed-step RK4 at >= 1 kHz)', unit='Hz',
+          min=1000.0, max=1e6),
+    Param('theta0_deg', 0.0, 'initial pitch angle (at rest, servo trimmed)', unit='deg', min=-180.0, max=180.0),
+    Param('lockstep', False, 'lockstep sim-time mode: publish /clock, one step per command'),
+    Param('step_period_s', DEFAULT_STEP_PERIOD, 'lockstep step period', unit='s', min=1e-4, max=1.0),
+    Param('max_sim_time_s', 0.0, 'end the run (exit 0) at this sim time (0 = unlimited)', unit='s', min=0.0, max=1e7),
+    Param('ready_wait_for', '', 'lockstep: comma-separated node names (e.g. adaptive_controller,wdm_bag_recorder) '
+          'whose start-up announcement on /wdm/ready the first sample waits for, matched in both directions '
+          '(wdm_ros.readiness); empty = start at once'),
+    Param('turbulence_rms', 0.0, 'turbulence torque RMS (first-order Gauss-Markov; 0 = off)', unit='N*m',
+          min=0.0, max=100.0),
+    Param('turbulence_bandwidth_hz', 1.0, 'turbulence torque corner frequency', unit='Hz', min=1e-3, max=1000.0),
+    Param('encoder_jitter_counts', 0.0, 'Gaussian encoder jitter (standard deviation) added before quantization '
+          '(0 = off)', unit='counts', min=0.0, max=1000.0),
+    Param('noise_seed', 0, 'seed of the turbulence and jitter draws (same seed, same run)', min=0, max=2**31 - 1),
+)
+SCHEMA = Schema('plant_sim', PARAMS, settings_name='PlantSimSettings')
+#: Plant realism parameters (plant_sim names) and their defaults, off (a view of :data:`PARAMS`).
+REALISM_DEFAULTS = {p.name: p.default for p in PARAMS
+                    if p.name in ('turbulence_rms', 'turbulence_bandwidth_hz', 'encoder_jitter_counts', 'noise_seed')}
 
 
 @dataclass(frozen=True)
@@ -48,64 +90,43 @@ class PlantSimConfig:
     realism: Realism = Realism()
 
 
-def _num(values: Mapping[str, Any], name: str) -> float:
-    value = values[name]
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(name, f'must be a finite number, got {value!r}')
-    return float(value)
+def plant_sim_config(values: Any) -> PlantSimConfig:
+    """Validate the plant_sim parameters (ROS names, :data:`PARAMS`; missing = default, None = unset; or the
+    node's validated settings, ``SCHEMA.settings_type``) into a PlantSimConfig; ConfigError names the parameter.
 
-
-def plant_sim_config(values: Mapping[str, Any]) -> PlantSimConfig:
-    """Validate the plant_sim parameters (ROS names) into a PlantSimConfig; ConfigError names the parameter.
-
-    Keys: plant_params (name or path), test_model (name or path), u_inf (m/s, 0 =
-    the file's), q_inf (Pa, < 0 = derived from u_inf with the file's air
-    density), inertia (kg*m^2, 0 = the file's); optional (absent or None = the parameter
-    set's value, else they replace it): damping_scale (-), angle_offset_deg (deg),
-    stall_enabled (bool); servo_rate_limit_deg_s,
-    servo_min_deg, servo_max_deg, servo_time_constant_s, counts_per_rev,
-    publish_rate_hz, integration_rate_hz, theta0_deg, lockstep, step_period_s,
-    max_sim_time_s; optional (REALISM_DEFAULTS): turbulence_rms (N*m), turbulence_bandwidth_hz (Hz),
-    encoder_jitter_counts (counts), noise_seed.
+    plant_params / test_model: a data name or a path; u_inf (m/s, 0 = the file's), q_inf (Pa, < 0 = derived
+    from u_inf with the file's air density), inertia (kg*m^2, 0 = the file's); damping_scale, angle_offset_deg,
+    stall_enabled: unset = the parameter set's value, else they replace it.
     """
+    s = values if isinstance(values, SCHEMA.settings_type) else SCHEMA.build(values)
     try:
-        p = load_plant_params(str(values['plant_params']))
+        p = load_plant_params(s.plant_params)
     except ConfigError as exc:
-        raise ConfigError('plant_params', f"{values['plant_params']!r}: "
+        raise ConfigError('plant_params', f"{s.plant_params!r}: "
                           + (exc.message if exc.param == 'plant_params' else str(exc))) from exc
     try:
-        test_model = load_test_model(str(values['test_model']))
+        test_model = load_test_model(s.test_model)
     except ConfigError as exc:
-        raise ConfigError('test_model', f"{values['test_model']!r}: "
+        raise ConfigError('test_model', f"{s.test_model!r}: "
                           + (exc.message if exc.param == 'test_model' else str(exc))) from exc
-
-    u_inf, q_inf = _num(values, 'u_inf'), _num(values, 'q_inf')
-    if u_inf < 0.0:
-        raise ConfigError('u_inf', 'must be > 0 m/s, or 0 to keep the parameter file\'s speed')
-    if u_inf > 0.0 or q_inf >= 0.0:
-        p = p.with_airspeed(u_inf if u_inf > 0.0 else p.u_inf, q_inf if q_inf >= 0.0 else None)
-    inertia = _num(values, 'inertia')
-    if inertia != 0.0:
-        p = replace(p, inertia=inertia)
+    if s.u_inf > 0.0 or s.q_inf >= 0.0:
+        p = p.with_airspeed(s.u_inf if s.u_inf > 0.0 else p.u_inf, s.q_inf if s.q_inf >= 0.0 else None)
+    if s.inertia != 0.0:
+        p = replace(p, inertia=s.inertia)
     # Only a value actually set replaces the parameter set's (a default nobody set never does).
-    if values.get('damping_scale') is not None:
-        p = replace(p, damping_scale=_num(values, 'damping_scale'))
-    if values.get('angle_offset_deg') is not None:
-        p = replace(p, angle_offset=math.radians(_num(values, 'angle_offset_deg')))
-    if values.get('stall_enabled') is not None:
-        if not isinstance(values['stall_enabled'], bool):
-            raise ConfigError('stall_enabled', 'must be true or false')
-        p = replace(p, stall_enabled=values['stall_enabled'])
+    if s.damping_scale is not None:
+        p = replace(p, damping_scale=s.damping_scale)
+    if s.angle_offset is not None:
+        p = replace(p, angle_offset=s.angle_offset)
+    if s.stall_enabled is not None:
+        p = replace(p, stall_enabled=s.stall_enabled)
     try:
         p.validate()
     except ConfigError as exc:
         ros_name = {'angle_offset': 'angle_offset_deg'}.get(exc.param, exc.param)
         raise ConfigError(ros_name, exc.message) from exc
-
-    servo = ServoParams(rate_limit=math.radians(_num(values, 'servo_rate_limit_deg_s')),
-                        min_angle=math.radians(_num(values, 'servo_min_deg')),
-                        max_angle=math.radians(_num(values, 'servo_max_deg')),
-                        time_constant=_num(values, 'servo_time_constant_s'))
+    servo = ServoParams(rate_limit=s.servo_rate_limit, min_angle=s.servo_min, max_angle=s.servo_max,
+                        time_constant=s.servo_time_constant_s)
     try:
         servo.validate()
     except ConfigError as exc:
@@ -113,33 +134,13 @@ def plant_sim_config(values: Mapping[str, Any]) -> PlantSimConfig:
                     'servo.max_angle': 'servo_max_deg',
                     'servo.time_constant': 'servo_time_constant_s'}.get(exc.param, exc.param)
         raise ConfigError(ros_name, exc.message) from exc
-
-    cpr = values['counts_per_rev']
-    count_size(cpr)  # ConfigError('counts_per_rev', ...) unless a positive int
-    publish_rate = _num(values, 'publish_rate_hz')
-    if not 0.0 < publish_rate <= 10000.0:
-        raise ConfigError('publish_rate_hz', 'must be in (0, 10000] Hz')
-    integration_rate = _num(values, 'integration_rate_hz')
-    if not 1000.0 <= integration_rate <= 1e6:
-        raise ConfigError('integration_rate_hz', 'must be in [1000, 1e6] Hz (fixed-step RK4 at >= 1 kHz)')
-    theta0 = math.radians(_num(values, 'theta0_deg'))
-    if abs(theta0) > math.pi:
-        raise ConfigError('theta0_deg', 'must be within +-180 deg')
-    if not isinstance(values['lockstep'], bool):
-        raise ConfigError('lockstep', 'must be true or false')
-    step_period = _num(values, 'step_period_s')
-    if not 1e-4 <= step_period <= 1.0:
-        raise ConfigError('step_period_s', 'must be in [1e-4, 1] s')
-    max_sim_time = _num(values, 'max_sim_time_s')
-    if max_sim_time < 0.0:
-        raise ConfigError('max_sim_time_s', 'must be >= 0 s (0 = unlimited)')
-    r = {**REALISM_DEFAULTS, **{k: values[k] for k in REALISM_DEFAULTS if k in values}}
-    realism = Realism(turbulence_rms=r['turbulence_rms'], turbulence_bandwidth_hz=r['turbulence_bandwidth_hz'],
-                      encoder_jitter_counts=r['encoder_jitter_counts'], seed=r['noise_seed']).validate()
-    return PlantSimConfig(plant_model=PlantModel(p, test_model), servo=servo, counts_per_rev=int(cpr),
-                          publish_rate_hz=publish_rate, integration_rate_hz=integration_rate,
-                          theta0=theta0, lockstep=values['lockstep'], step_period=step_period,
-                          max_sim_time=max_sim_time, realism=realism)
+    count_size(s.counts_per_rev)  # ConfigError('counts_per_rev', ...) unless a positive int
+    realism = Realism(turbulence_rms=s.turbulence_rms, turbulence_bandwidth_hz=s.turbulence_bandwidth_hz,
+                      encoder_jitter_counts=s.encoder_jitter_counts, seed=s.noise_seed).validate()
+    return PlantSimConfig(plant_model=PlantModel(p, test_model), servo=servo, counts_per_rev=s.counts_per_rev,
+                          publish_rate_hz=s.publish_rate_hz, integration_rate_hz=s.integration_rate_hz,
+                          theta0=s.theta0, lockstep=s.lockstep, step_period=s.step_period_s,
+                          max_sim_time=s.max_sim_time_s, realism=realism)
 
 
 def build_plant(cfg: PlantSimConfig) -> Plant:

@@ -23,22 +23,9 @@ from rclpy.serialization import deserialize_message
 from wdm_bags.bagfile import MissingDefinitionError, message_definition
 from wdm_core.errors import ConfigError
 from wdm_foxglove import policy
-from wdm_ros.params import ParamSpec, declare_params
+from wdm_ros.params import SchemaParams
 from wdm_ros.run import run_node
 
-SPECS = [
-    ParamSpec('address', '127.0.0.1', 'IP address the WebSocket server binds to: 127.0.0.1 = this '
-              'computer only; the rig computer\'s lab address (or 0.0.0.0) opens it to the network'),
-    ParamSpec('port', 8765, 'TCP port of the WebSocket server (0 = any free port, logged)', 0, 65535),
-    ParamSpec('topics', [''], 'forward exactly these topics ([\'\'] = use topic_regex)'),
-    ParamSpec('topic_regex', policy.DEFAULT_TOPIC_REGEX, 'forward the graph topics matching this '
-              'regular expression (when topics is empty)'),
-    ParamSpec('client_publish', False, 'let Foxglove clients publish into the graph (never on '
-              '/wdm/wing_cmd)'),
-    ParamSpec('reliable', True, 'RELIABLE subscriptions, KEEP_LAST 100 (never blocks a publisher); '
-              'false = BEST_EFFORT'),
-    ParamSpec('discovery_period_s', 1.0, 'period of looking for new topics, s', 0.01, 60.0),
-]
 QUEUE_DEPTH = 100
 
 
@@ -82,12 +69,13 @@ class BridgeListener(ServerListener):
         pub.publish(data)
 
 
-class FoxgloveBridge(Node):
+class FoxgloveBridge(SchemaParams, Node):
     """Wires graph topics to foxglove-sdk channels (and, opt-in, client channels to publishers)."""
 
     def __init__(self):
         super().__init__('foxglove_bridge')
-        self.cfg = policy.make_config(declare_params(self, SPECS))
+        self.declare_schema(policy.SCHEMA)
+        self.cfg = policy.make_config(policy.SCHEMA.values_of(self.settings))
         self.select = policy.TopicSelection(self.cfg.topics, self.cfg.topic_regex)
         self.channels = {}   # topic -> foxglove Channel (advertised once the topic is seen)
         self.types = {}      # topic -> message class

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Optional, Sequence, Tuple
 
 from wdm_core.errors import ConfigError
+from wdm_core.schema import Param, Schema
 
 # Every /wdm/* topic, /diagnostics and /clock: the rig's whole graph as the bags record it.
 DEFAULT_TOPIC_REGEX = r'^/wdm/.*$|^/diagnostics$|^/clock$'
@@ -25,9 +26,23 @@ MESSAGE_ENCODING = 'cdr'
 SCHEMA_ENCODING = 'ros2msg'
 
 
+#: The foxglove_bridge node's parameters (wdm_core.schema; all read-only); :func:`make_config` normalizes them.
+SCHEMA = Schema('foxglove_bridge', (
+    Param('address', '127.0.0.1', "IP address the WebSocket server binds to: 127.0.0.1 = this computer only; the "
+          "rig computer's lab address (or 0.0.0.0) opens it to the network"),
+    Param('port', 8765, 'TCP port of the WebSocket server (0 = any free port, logged)', min=0, max=65535),
+    Param('topics', [''], "forward exactly these topics ([''] = use topic_regex)"),
+    Param('topic_regex', DEFAULT_TOPIC_REGEX, 'forward the graph topics matching this regular expression (when '
+          'topics is empty)'),
+    Param('client_publish', False, 'let Foxglove clients publish into the graph (never on /wdm/wing_cmd)'),
+    Param('reliable', True, 'RELIABLE subscriptions, KEEP_LAST 100 (never blocks a publisher); false = BEST_EFFORT'),
+    Param('discovery_period_s', 1.0, 'period of looking for new topics', unit='s', min=0.01, max=60.0),
+), settings_name='FoxgloveBridgeSettings')
+
+
 @dataclass(frozen=True)
 class BridgeConfig:
-    """The bridge's validated parameters (see ``wdm_foxglove.bridge.SPECS``)."""
+    """The bridge's validated parameters, normalized (:data:`SCHEMA`; topics without empty entries)."""
 
     address: str
     port: int
@@ -39,7 +54,9 @@ class BridgeConfig:
 
 
 def make_config(values: dict) -> BridgeConfig:
-    """Validate the declared parameter values; raise ConfigError naming the parameter and the fix."""
+    """Validate the parameter values (:data:`SCHEMA`: types, ranges, then the checks below); raise ConfigError
+    naming the parameter and the fix."""
+    values = SCHEMA.resolve(values)
     address = str(values['address']).strip()
     try:
         ipaddress.ip_address(address)

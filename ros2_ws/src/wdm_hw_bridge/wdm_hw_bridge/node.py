@@ -16,13 +16,13 @@ from std_srvs.srv import Trigger
 from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
-from wdm_ros.params import ParamSpec, declare_params
+from wdm_ros.params import SchemaParams
 from wdm_ros.run import run_node
 from wdm_ros.time import to_stamp
 
 from .backends import BackendError
 from .bridge import Bridge
-from .config import PARAMS, config_from_params
+from .config import SCHEMA
 from .messages import diagnostic_array, reading_msgs
 
 OK = TransitionCallbackReturn.SUCCESS
@@ -34,11 +34,10 @@ def mono() -> float:
     return time.monotonic()
 
 
-class HwBridge(LifecycleNode):
+class HwBridge(SchemaParams, LifecycleNode):
     def __init__(self) -> None:
         super().__init__('hw_bridge')
-        specs = [ParamSpec(n, d, desc, lo, hi) for n, d, desc, lo, hi in PARAMS]
-        self.cfg = config_from_params(declare_params(self, specs))
+        self.cfg = self.declare_schema(SCHEMA)   # every parameter read-only (a set call says so)
         self.bridge = None
         self.cmd_sub = None
         self._hw_timers = []

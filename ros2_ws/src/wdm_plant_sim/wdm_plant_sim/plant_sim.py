@@ -15,73 +15,30 @@ import math
 import sys
 
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
 
-from wdm_core.sim_config import (DEFAULT_STEP_PERIOD, REALISM_DEFAULTS, build_plant,
-                                 plant_sim_config, trim_summary)
-from wdm_ros.params import ParamSpec, declare_params
+from wdm_core.sim_config import SCHEMA, build_plant, plant_sim_config, trim_summary
+from wdm_ros.params import SchemaParams
 from wdm_ros.run import run_node
 from wdm_ros.time import ns_to_stamp, stamp_to_ns, to_stamp
 from wdm_ros.readiness import Announcer, ReadyGate, parse_wait_for, wait_all_acked
 from wdm_ros.topics import CLOCK, ENCODER, WING_ANGLE, WING_CMD, rig_qos
 from wdm_core.errors import ConfigError
 
-SPECS = [
-    ParamSpec('plant_params', 'table1', 'plant parameter set: wdm_core data name '
-              '(table1, experiment, validation_fig4) or a YAML path'),
-    ParamSpec('test_model', 'none', 'test model: none, delta_wing, f18, or a YAML path'),
-    ParamSpec('u_inf', 0.0, 'tunnel speed, m/s (0 = the parameter file\'s)', 0.0, 100.0),
-    ParamSpec('q_inf', -1.0, 'dynamic pressure, Pa (< 0 = from u_inf with the file\'s air density)',
-              -1.0, 10000.0),
-    ParamSpec('inertia', 0.0, 'manipulator inertia J, kg m^2 (0 = the file\'s value)'),
-    # No default: unset = the parameter set's value (wdm_core.sim_config); set = replaces it.
-    ParamSpec('damping_scale', Parameter.Type.DOUBLE, 'scale on the induced angle alpha_i (paper Figs. 4-5: '
-              '1.5); unset = the parameter set\'s value', 0.0, 10.0),
-    ParamSpec('angle_offset_deg', Parameter.Type.DOUBLE, 'offset added to the measured pitch angle, deg '
-              '(paper: 0.47); unset = the parameter set\'s value', -10.0, 10.0),
-    ParamSpec('stall_enabled', Parameter.Type.BOOL, 'NACA 0012 stall model (false = linear lift); '
-              'unset = the parameter set\'s value'),
-    ParamSpec('servo_rate_limit_deg_s', 400.0, 'servo rate limit, deg/s', 1.0, 10000.0),
-    ParamSpec('servo_min_deg', -45.0, 'servo travel, lower limit, deg', -90.0, 90.0),
-    ParamSpec('servo_max_deg', 45.0, 'servo travel, upper limit, deg', -90.0, 90.0),
-    ParamSpec('servo_time_constant_s', 0.02, 'servo first-order lag, s (0 = none)', 0.0, 1.0),
-    ParamSpec('counts_per_rev', 2048, 'pitch encoder counts per revolution', 1, 1 << 30),
-    ParamSpec('publish_rate_hz', 61.03, 'encoder publish rate in real-time mode, Hz', 0.1, 10000.0),
-    ParamSpec('integration_rate_hz', 1000.0, 'minimum RK4 sub-step rate, Hz', 1000.0, 1e6),
-    ParamSpec('theta0_deg', 0.0, 'initial pitch angle (at rest, servo trimmed), deg', -180.0, 180.0),
-    ParamSpec('lockstep', False, 'lockstep sim-time mode: publish /clock, one step per command'),
-    ParamSpec('step_period_s', DEFAULT_STEP_PERIOD, 'lockstep step period, s', 1e-4, 1.0),
-    ParamSpec('max_sim_time_s', 0.0, 'end the run (exit 0) at this sim time, s (0 = unlimited)',
-              0.0, 1e7),
-    ParamSpec('ready_wait_for', '', 'lockstep: comma-separated node names (e.g. adaptive_controller,'
-              'wdm_bag_recorder) whose start-up announcement on /wdm/ready the first sample waits for, '
-              'matched in both directions (wdm_ros.readiness); empty = start at once'),
-    ParamSpec('turbulence_rms', REALISM_DEFAULTS['turbulence_rms'], 'turbulence torque RMS, N m '
-              '(first-order Gauss-Markov; 0 = off)', 0.0, 100.0),
-    ParamSpec('turbulence_bandwidth_hz', REALISM_DEFAULTS['turbulence_bandwidth_hz'],
-              'turbulence torque corner frequency, Hz', 1e-3, 1000.0),
-    ParamSpec('encoder_jitter_counts', REALISM_DEFAULTS['encoder_jitter_counts'], 'Gaussian encoder jitter '
-              '(standard deviation) added before quantization, counts (0 = off)', 0.0, 1000.0),
-    ParamSpec('noise_seed', REALISM_DEFAULTS['noise_seed'], 'seed of the turbulence and jitter draws '
-              '(same seed, same run)', 0, 2**31 - 1),
-]
-
-
-class PlantSimNode(Node):
+class PlantSimNode(SchemaParams, Node):
     """Wires the core Plant to /wdm/wing_cmd, /wdm/encoder, /wdm/wing_angle (and /clock)."""
 
     def __init__(self):
         super().__init__('plant_sim')
-        values = declare_params(self, SPECS)
+        settings = self.declare_schema(SCHEMA)   # wdm_core.sim_config: every parameter read-only
         try:
-            wait_for = parse_wait_for(values.pop('ready_wait_for'))
+            wait_for = parse_wait_for(settings.ready_wait_for)
         except ValueError as exc:
             raise ConfigError('ready_wait_for', str(exc)) from None
-        self.cfg = plant_sim_config(values)
+        self.cfg = plant_sim_config(settings)
         self.plant = build_plant(self.cfg)
         self.phi_cmd = self.plant.last_command  # trim incidence until a command arrives
         self.exit_code = 0
