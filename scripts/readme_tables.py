@@ -1,14 +1,15 @@
 #!/usr/bin/env python3
 """Regenerate (or check) the parameter tables in README.md from the nodes' own declarations.
 
-Each node declares its parameters once, as ``ParamSpec`` lists (or tuples of
-name, default, description, min, max); this script renders them between the
-markers ``<!-- BEGIN params:NODE -->`` and ``<!-- END params:NODE -->``.
+Each node declares its parameters once, in its schema (``wdm_core.schema.Schema``: name, type,
+unit, range or choices, default, live or read-only, description); this script renders
+``Schema.markdown()`` between the markers ``<!-- BEGIN params:NODE -->`` and ``<!-- END params:NODE -->``.
 
     python scripts/readme_tables.py           # rewrite README.md
     python scripts/readme_tables.py --check   # exit 1 if README.md is out of date
 
-Needs the ROS environment (``source scripts/env.sh``): the node modules import rclpy.
+The schemas are pure Python (no rclpy); the packages' sources are found through ``scripts/env.sh``'s
+environment or, without it, directly in ``ros2_ws/src``.
 """
 
 from __future__ import annotations
@@ -21,44 +22,25 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / 'README.md'
+for _pkg in ('wdm_core', 'wdm_hw_bridge', 'wdm_bags', 'wdm_foxglove'):   # without the ROS environment
+    if str(ROOT / 'ros2_ws' / 'src' / _pkg) not in sys.path:
+        sys.path.append(str(ROOT / 'ros2_ws' / 'src' / _pkg))
 
-# node name -> (module, attribute holding the declarations)
+# node name -> (module, attribute holding its wdm_core.schema.Schema)
 NODES = {
-    'plant_sim': ('wdm_plant_sim.plant_sim', 'SPECS'),
-    'adaptive_controller': ('wdm_controller.params', 'SPECS'),
-    'hw_bridge': ('wdm_hw_bridge.config', 'PARAMS'),
-    'excitation': ('wdm_bags.excitation_node', 'SPECS'),
-    'foxglove_bridge': ('wdm_foxglove.bridge', 'SPECS'),
+    'plant_sim': ('wdm_core.sim_config', 'SCHEMA'),
+    'adaptive_controller': ('wdm_core.control', 'SCHEMA'),
+    'hw_bridge': ('wdm_hw_bridge.config', 'SCHEMA'),
+    'excitation': ('wdm_bags.excitation_signal', 'SCHEMA'),
+    'foxglove_bridge': ('wdm_foxglove.policy', 'SCHEMA'),
 }
-
-
-def _rows(node: str):
-    module_name, attr = NODES[node]
-    specs = getattr(importlib.import_module(module_name), attr)
-    for spec in specs:
-        if isinstance(spec, tuple):
-            name, default, description, lo, hi = spec
-        else:
-            name, default, description = spec.name, spec.default, spec.description
-            lo, hi = spec.min_value, spec.max_value
-        if lo is None and hi is None:
-            rng = ''
-        else:
-            rng = f'[{"" if lo is None else lo}, {"" if hi is None else hi}]'
-        yield name, default, rng, description
 
 
 def render(node: str) -> str:
     """Markdown table of one node's parameters."""
-    lines = ['| parameter | default | range | description |', '|---|---|---|---|']
-    for name, default, rng, description in _rows(node):
-        text = str(description).replace('|', '\\|').replace('\n', ' ')
-        if type(default).__name__ == 'Type':   # rclpy Parameter.Type: declared without a value
-            cell = f'unset ({default.name.lower()})'
-        else:
-            cell = '`' + repr(default).replace('|', '\\|') + '`'
-        lines.append(f'| `{name}` | {cell} | {rng} | {text} |')
-    return '\n'.join(lines)
+    module_name, attr = NODES[node]
+    schema = getattr(importlib.import_module(module_name), attr)
+    return schema.markdown()
 
 
 def update(text: str) -> str:

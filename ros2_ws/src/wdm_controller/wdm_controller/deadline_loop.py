@@ -54,7 +54,7 @@ class DeadlineLoop:
         self.period_s = period_s
         self.step = step
         self.ok = ok
-        self.lock = threading.Lock()
+        self.lock = threading.RLock()   # re-entrant: a failed step holds safe under the same lock
         self.overruns = 0          # deadlines skipped because a step ran past the next one
         self.steps = 0
         self.error: Optional[BaseException] = None

@@ -177,9 +177,9 @@ def test_estimates_roundtrip_and_reset(tmp_path):
 # ----------------------------------------------------------------------------- settings
 def test_settings_defaults_and_conversion():
     s = settings_from_params({'deadband_deg': 1.4, 'phi_max_deg': 30.0, 'trigger': 'sample'})
-    assert s.config.deadband == pytest.approx(math.radians(1.4))
-    assert s.config.phi_max == pytest.approx(math.radians(30.0))
-    assert s.config.period == pytest.approx(1 / 61.03)
+    assert s.deadband == pytest.approx(math.radians(1.4))
+    assert s.phi_max == pytest.approx(math.radians(30.0))
+    assert s.period == pytest.approx(1 / 61.03)
     assert s.trigger == 'sample'
 
 

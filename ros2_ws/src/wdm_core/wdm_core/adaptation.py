@@ -41,46 +41,39 @@ from typing import Any, Mapping
 import numpy as np
 
 from wdm_core.errors import ConfigError
+from wdm_core.schema import Param
 
 N_BETA = 4
 N_PAR = N_BETA + 1
 ADAPTATION_LAWS = ('gradient', 'prediction_error')
 
-#: Parameters of the prediction-error law (ROS names, SI units except ``_deg``), merged into
-#: wdm_core.control.PARAM_DEFAULTS.
-PARAM_DEFAULTS: dict[str, Any] = {
-    'adaptation_law': 'gradient',
-    'pe_filter_lambda': 5.0,
-    'pe_forgetting': 0.03,
-    'pe_trace_max': 50.0,
-    'pe_p0': 3.0,
-    'pe_noise': 1.0,
-    'pe_inertia_ratio_min': 0.5,
-    'pe_inertia_ratio_max': 2.0,
-    'pe_beta_min': [-10.0, -30.0, -30.0, -60.0],
-    'pe_beta_max': [10.0, 30.0, 30.0, 60.0],
-    'pe_rms_time_s': 5.0,
-}
-
-#: (description, min, max) of each parameter above: one place for the node's declarations.
-PARAM_DOCS: dict[str, tuple[str, Any, Any]] = {
-    'adaptation_law': ("'gradient': the paper's tracking-error law (g1, g2, deadband); 'prediction_error': "
-                       'recursive least squares on the filtered plant equation (pe_* parameters, '
-                       'docs/controller.md)', None, None),
-    'pe_filter_lambda': ('prediction_error: pole of the filter lambda^2/(s+lambda)^2 applied to both sides of '
-                         'the plant equation, rad/s', 0.1, 100.0),
-    'pe_forgetting': ('prediction_error: forgetting rate r, 1/s (0 = none); scaled by (1 - tr(P)/pe_trace_max)', 0.0, 10.0),
-    'pe_trace_max': ('prediction_error: covariance trace bound of the forgetting, (N m)^2 and 1 mixed '
-                     '(P0 = pe_p0 I has trace 5 pe_p0)', 1e-6, 1e9),
-    'pe_p0': ('prediction_error: initial covariance P0 = pe_p0 I ((N m)^2 for beta, 1 for Lambda)', 1e-9, 1e9),
-    'pe_noise': ('prediction_error: sample weight m2 in K = P phi/(m2 + phi\'P phi), (N m)^2', 1e-9, 1e9),
-    'pe_inertia_ratio_min': ('prediction_error: projection, lower bound of Lambda', 1e-3, 100.0),
-    'pe_inertia_ratio_max': ('prediction_error: projection, upper bound of Lambda', 1e-3, 100.0),
-    'pe_beta_min': ('prediction_error: projection, lower bounds of beta_0..3, N m (4 values)', None, None),
-    'pe_beta_max': ('prediction_error: projection, upper bounds of beta_0..3, N m (4 values)', None, None),
-    'pe_rms_time_s': ('prediction_error: time constant of the running RMS of the prediction error '
-                      '(published as an excitation/fit measure), s', 0.01, 1e4),
-}
+#: The prediction-error law's node parameters (ROS names, SI units), part of the controller's schema
+#: (wdm_core.control.SCHEMA).
+PARAMS: tuple[Param, ...] = (
+    Param('adaptation_law', 'gradient', "'gradient': the paper's tracking-error law (g1, g2, deadband); "
+          "'prediction_error': recursive least squares on the filtered plant equation (pe_* parameters, "
+          'docs/controller.md)', choices=ADAPTATION_LAWS),
+    Param('pe_filter_lambda', 5.0, 'prediction_error: pole of the filter lambda^2/(s+lambda)^2 applied to both '
+          'sides of the plant equation', unit='rad/s', min=0.1, max=100.0),
+    Param('pe_forgetting', 0.03, 'prediction_error: forgetting rate r (0 = none); scaled by '
+          '(1 - tr(P)/pe_trace_max)', unit='1/s', min=0.0, max=10.0),
+    Param('pe_trace_max', 50.0, 'prediction_error: covariance trace bound of the forgetting, (N m)^2 and 1 mixed '
+          '(P0 = pe_p0 I has trace 5 pe_p0)', min=1e-6, max=1e9),
+    Param('pe_p0', 3.0, 'prediction_error: initial covariance P0 = pe_p0 I ((N m)^2 for beta, 1 for Lambda)',
+          min=1e-9, max=1e9),
+    Param('pe_noise', 1.0, "prediction_error: sample weight m2 in K = P phi/(m2 + phi'P phi)", unit='(N*m)^2',
+          min=1e-9, max=1e9),
+    Param('pe_inertia_ratio_min', 0.5, 'prediction_error: projection, lower bound of Lambda', min=1e-3, max=100.0),
+    Param('pe_inertia_ratio_max', 2.0, 'prediction_error: projection, upper bound of Lambda', min=1e-3, max=100.0),
+    Param('pe_beta_min', [-10.0, -30.0, -30.0, -60.0], 'prediction_error: projection, lower bounds of beta_0..3',
+          unit='N*m', length=N_BETA),
+    Param('pe_beta_max', [10.0, 30.0, 30.0, 60.0], 'prediction_error: projection, upper bounds of beta_0..3',
+          unit='N*m', length=N_BETA),
+    Param('pe_rms_time_s', 5.0, 'prediction_error: time constant of the running RMS of the prediction error '
+          '(published as an excitation/fit measure)', unit='s', min=0.01, max=1e4),
+)
+#: ``{name: default}`` of :data:`PARAMS` (a view, not a second declaration).
+PARAM_DEFAULTS: dict[str, Any] = {p.name: p.default for p in PARAMS}
 
 
 @dataclass(frozen=True)

@@ -30,15 +30,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any, Optional
+from typing import Any, Mapping, Optional
 
 import numpy as np
-from wdm_core import adaptation, model, servo_comp
+from wdm_core import adaptation, input_guard, model, resume, servo_comp
 from wdm_core.errors import ConfigError
-from wdm_core.estimator import DEFAULT_CUTOFF_HZ, DEFAULT_PERIOD, Estimator
-from wdm_core.input_guard import GUARD_PARAM_DEFAULTS
+from wdm_core.estimator import DEFAULT_CUTOFF_HZ, Estimator
 from wdm_core.params import PlantParams
-from wdm_core.trajectory import Trajectory
+from wdm_core.schema import Param, Schema
+from wdm_core.trajectory import PRESETS, Trajectory
 
 N_BETA = 4
 #: Declared ranges of the estimates (the node's parameters inertia_ratio0 and beta_bound use the same):
@@ -98,91 +98,6 @@ def require_spr(kp: float, kd: float, ke: float, param: str = 'kd') -> SprReport
                 break
         raise ConfigError(bad, 'SPR condition violated: ' + report.message)
     return report
-
-
-# ----------------------------------------------------------------------------- configuration
-@dataclass(frozen=True)
-class ControllerConfig:
-    """Controller settings (SI units; gains as the paper's numbers, read as documented in docs/controller.md)."""
-
-    kp: float = 180.0                      # 1/s^2 (error dynamics; times J_bar in 'inertia_scaled')
-    kd: float = 8.0                        # 1/s
-    ke: float = 8.0                        # 1/s
-    g1: float = 0.08                       # beta rate per (F * e1_a), N*m/s per adaptation-unit
-    g2: float = 0.0                        # inertia-ratio rate per (theta_ddot e1_a / J_bar)
-    deadband: float = math.radians(1.4)    # rad; no update while |e| < deadband
-    period: float = DEFAULT_PERIOD         # s
-    cutoff_hz: float = DEFAULT_CUTOFF_HZ   # Hz, estimator filters
-    j_nom: float = 0.0                     # kg*m^2; 0 = known_terms.inertia (Table 2: 0.109)
-    pd_form: str = 'inertia_scaled'        # 'inertia_scaled' (Eq. 3) | 'literal'
-    adaptation_units: str = 'deg'          # 'deg' | 'rad': units of e1 in the update laws (reading (b))
-    update_sign: str = 'lyapunov'          # 'lyapunov' | 'paper' (the printed signs)
-    saturation_policy: str = 'skip'        # 'skip': no update on a clipped step | 'update'
-    inertia_regressor: str = 'measured'    # 'measured': theta_ddot estimate (paper) | 'desired': theta_d_ddot
-    phi_min: float = math.radians(-45.0)   # rad, servo travel
-    phi_max: float = math.radians(45.0)    # rad
-    adapt: bool = True
-    beta0: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)   # N*m
-    gain_weights: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)  # per-basis multipliers of g1
-    inertia_ratio0: float = 1.0
-    projection: bool = False
-    inertia_ratio_min: float = 0.3
-    inertia_ratio_max: float = 3.0
-    beta_bound: float = 5.0                # N*m, |beta_i| <= beta_bound when projection is on
-    adaptation_law: str = 'gradient'       # 'gradient' (the paper's, above) | 'prediction_error' (wdm_core.adaptation)
-    pe: Optional[adaptation.PredictionErrorSettings] = None   # settings of 'prediction_error'
-    servo_compensation: bool = False       # wdm_core.servo_comp: command for where the servo will be
-    comp_servo_time_constant: float = 0.02             # s, the servo model of the compensation
-    comp_servo_rate: float = math.radians(400.0)       # rad/s
-
-    def validate(self) -> None:
-        """Raise ConfigError naming the first invalid field (including the SPR condition)."""
-        for name in ('kp', 'kd', 'ke', 'g1', 'g2', 'deadband', 'period', 'cutoff_hz', 'j_nom', 'phi_min',
-                     'phi_max', 'inertia_ratio0', 'inertia_ratio_min', 'inertia_ratio_max', 'beta_bound'):
-            if not math.isfinite(getattr(self, name)):
-                raise ConfigError(name, f'must be finite, got {getattr(self, name)!r}')
-        for name in ('g1', 'g2', 'deadband', 'j_nom'):
-            if getattr(self, name) < 0.0:
-                raise ConfigError(name, f'must be >= 0, got {getattr(self, name)}')
-        if self.period <= 0.0:
-            raise ConfigError('period', f'must be > 0 s, got {self.period}')
-        if self.pd_form not in ('inertia_scaled', 'literal'):
-            raise ConfigError('pd_form', f"must be 'inertia_scaled' or 'literal', got {self.pd_form!r}")
-        if self.adaptation_units not in ('rad', 'deg'):
-            raise ConfigError('adaptation_units', f"must be 'rad' or 'deg', got {self.adaptation_units!r}")
-        if self.update_sign not in ('lyapunov', 'paper'):
-            raise ConfigError('update_sign', f"must be 'lyapunov' or 'paper', got {self.update_sign!r}")
-        if self.inertia_regressor not in ('measured', 'desired'):
-            raise ConfigError('inertia_regressor', f"must be 'measured' or 'desired', got {self.inertia_regressor!r}")
-        if self.saturation_policy not in ('skip', 'update'):
-            raise ConfigError('saturation_policy', f"must be 'skip' or 'update', got {self.saturation_policy!r}")
-        if not self.phi_min < self.phi_max:
-            raise ConfigError('phi_max', f'must exceed phi_min ({self.phi_min} rad), got {self.phi_max}')
-        if len(self.beta0) != N_BETA or not all(math.isfinite(b) and abs(b) <= BETA_LIMIT for b in self.beta0):
-            raise ConfigError('beta0', f'must be {N_BETA} finite numbers (N*m) within +-{BETA_LIMIT:g}, got {self.beta0!r}')
-        if len(self.gain_weights) != N_BETA or not all(math.isfinite(w) and w > 0 for w in self.gain_weights):
-            raise ConfigError('gain_weights', f'must be {N_BETA} positive numbers, got {self.gain_weights!r}')
-        if self.inertia_ratio0 <= 0.0:
-            raise ConfigError('inertia_ratio0', f'must be > 0, got {self.inertia_ratio0}')
-        if not 0.0 < self.inertia_ratio_min < self.inertia_ratio_max:
-            raise ConfigError('inertia_ratio_min', 'need 0 < inertia_ratio_min < inertia_ratio_max')
-        if self.beta_bound <= 0.0:
-            raise ConfigError('beta_bound', f'must be > 0 N*m, got {self.beta_bound}')
-        adaptation.check_law(self.adaptation_law)
-        if not (math.isfinite(self.comp_servo_time_constant) and self.comp_servo_time_constant > 0.0):
-            raise ConfigError('comp_servo_time_constant_s', f'must be > 0 s, got {self.comp_servo_time_constant!r}')
-        if not (math.isfinite(self.comp_servo_rate) and self.comp_servo_rate > 0.0):
-            raise ConfigError('comp_servo_rate_deg_s', f'must be > 0 deg/s, got {self.comp_servo_rate!r}')
-        if self.adaptation_law == 'prediction_error':
-            if self.pe is None:
-                raise ConfigError('adaptation_law', "'prediction_error' needs its pe_* settings")
-            self.pe.validate()
-        kp, kd = self.kp, self.kd
-        if self.pd_form == 'literal':
-            # Error dynamics J s^2 + kd s + kp: the SPR test applies to kd/J, kp/J.
-            j = self.j_nom if self.j_nom > 0.0 else 1.0
-            kp, kd = kp / j, kd / j
-        require_spr(kp, kd, self.ke)
 
 
 def basis(theta: float, theta_dot: float, psi: float, u_inf: float) -> tuple[float, float, float, float]:
@@ -264,12 +179,34 @@ class AdaptiveController:
         self.servo_model: Optional[servo_comp.ServoModel] = None
         self._servo_model_set = False
         if config.servo_compensation:
-            self.servo_model = servo_comp.ServoModel([config.comp_servo_time_constant], [config.comp_servo_rate],
+            self.servo_model = servo_comp.ServoModel([config.comp_servo_time_constant_s], [config.comp_servo_rate],
                                                      [config.phi_min], [config.phi_max], config.period)
         self._last_t = math.nan
+        self._next_trajectory: Optional[Trajectory] = None   # a live preset change, due at the next maneuver
+        self._cycle = -1                                      # maneuver index of the last step
         if config.adaptation_law == 'prediction_error':
             self.law = adaptation.PredictionErrorLaw(config.pe, [self.beta], [self.inertia_ratio], self.j_nom)
             self._sync_from_law()
+
+    # -- live settings
+    def reconfigure(self, config: Any) -> None:
+        """New settings (validated; only the schema's live parameters differ): the gains and the deadband
+        apply from the next step, a new trajectory preset at the next maneuver start.  ``adapt`` is not
+        applied here (the fault/resume protocol owns the switch: ``wdm_core.resume.FaultResume.reconfigure``)."""
+        config.validate()
+        if config.trajectory != self.config.trajectory:
+            self._next_trajectory = Trajectory.preset(config.trajectory)
+        self.config = config
+
+    def _maybe_switch_trajectory(self, t: float) -> None:
+        cycle = self.trajectory.cycle(t)
+        if self._next_trajectory is not None and cycle > self._cycle:
+            new, self._next_trajectory = self._next_trajectory, None
+            if hasattr(self.trajectory, 'inner'):      # wdm_core.resume.RampedTrajectory keeps its blend
+                self.trajectory.inner, self.trajectory.params = new, new.params
+            else:
+                self.trajectory = new
+        self._cycle = cycle
 
     # -- estimates
     def reset_estimates(self) -> None:
@@ -318,6 +255,7 @@ class AdaptiveController:
         ``new_sample=False`` (a timer step that found no newer encoder sample) keeps the estimator's
         rates instead of feeding it a repeated angle.
         """
+        self._maybe_switch_trajectory(t)
         cfg = self.config
         if new_sample or not self.estimator.started:
             theta_dot, theta_ddot = self.estimator.update(theta)
@@ -404,149 +342,174 @@ def with_overrides(config: ControllerConfig, **changes: Any) -> ControllerConfig
 
 
 
-# ----------------------------------------------------------------------------- settings from parameters
-#: Defaults of the controller node's parameters (ROS names; ``_deg`` keys in degrees).  The node declares
-#: exactly these (wdm_controller.params) and the batch runner reads the same YAML files through
-#: :func:`settings_from_params`, so both run the same configuration.
-PARAM_DEFAULTS: dict[str, Any] = {
-    'trigger': 'timer',
-    'timing_mode': 'executor',   # node only (wdm_controller.deadline_loop); the batch runner ignores it
-    'thread_priority': 0,        # node only: SCHED_FIFO priority of the timing_mode 'thread' loop (0 = off)
-    'ready_wait_for': '',        # node only: lockstep, the first step waits for these nodes' handshake
-    'rate_hz': 61.03,
-    'known_terms': 'table2',
-    'trajectory': 'baseline',
-    'kp': 180.0,
-    'kd': 8.0,
-    'ke': 8.0,
-    'g1': 0.08,
-    'g2': 0.0,
-    'deadband_deg': 1.4,
-    'cutoff_hz': DEFAULT_CUTOFF_HZ,
-    'j_nom': 0.0,
-    'pd_form': 'inertia_scaled',
-    'adaptation_units': 'deg',
-    'update_sign': 'lyapunov',
-    'saturation_policy': 'skip',
-    'inertia_regressor': 'measured',
-    'phi_min_deg': -45.0,
-    'phi_max_deg': 45.0,
-    'adapt': True,
-    'beta0': [0.0, 0.0, 0.0, 0.0],
-    'gain_weights': [1.0, 1.0, 1.0, 1.0],
-    'inertia_ratio0': 1.0,
-    'projection': False,
-    'inertia_ratio_min': 0.3,
-    'inertia_ratio_max': 3.0,
-    'beta_bound': 5.0,
-    'estimates_file': '',
-    'safe_phi_deg': 0.0,
-    'stale_periods': 3.0,
-    **adaptation.PARAM_DEFAULTS,
-    **servo_comp.PARAM_DEFAULTS,
-    'estimates_file_required': False,   # a missing/unreadable estimates_file: False = warn, cold start; True = refuse
-    **GUARD_PARAM_DEFAULTS,             # node only: input guard and fault/resume protocol (wdm_core.input_guard)
-}
+# ----------------------------------------------------------------------------- the node's parameters
+#: The adaptive_controller node's parameters: one declaration each (wdm_core.schema).  The node declares
+#: exactly these (descriptors, read-only unless live) and the batch runner reads the same YAML files
+#: through :func:`settings_from_params`, so both run the same configuration.  ``live`` ones take effect at
+#: the next control step after validation (the trajectory preset at the next maneuver start).
+PARAMS: tuple[Param, ...] = (
+    Param('trigger', 'timer', "'timer': 61.03 Hz timer using the newest encoder sample (real time); "
+          "'sample': one step per received encoder sample at its stamp (lockstep, use_sim_time true)",
+          choices=('timer', 'sample')),
+    Param('timing_mode', 'executor', "Timer trigger only: 'executor' = an rclpy timer on the executor; 'thread' = "
+          'a dedicated thread sleeping to absolute deadlines that steps and publishes (as ros2_control\'s '
+          'controller manager; docs/benchmarks.md compares both); the batch runner ignores it',
+          choices=('executor', 'thread')),
+    Param('thread_priority', 0, "timing_mode 'thread': SCHED_FIFO priority of the control thread, 1..99 (0 = "
+          'normal scheduling; needs CAP_SYS_NICE or an rtprio limit, else the start-up log says so)', min=0, max=99),
+    Param('rate_hz', 61.03, 'Control rate (the paper: 61.03); also the period T of the estimator and the Euler '
+          'updates', unit='Hz', min=1.0, max=2000.0),
+    Param('known_terms', 'table2', "Known-terms parameter file (name in wdm_core/data or a path); 'table2' = the "
+          "paper's Table 2"),
+    Param('trajectory', 'baseline', 'Maneuver preset; a change applies at the next maneuver start',
+          choices=tuple(PRESETS), live=True),
+    Param('kp', 180.0, "Proportional gain of the error dynamics, 1/s^2 (times J_bar in pd_form 'inertia_scaled'; "
+          'N*m/rad in literal)', unit='1/s^2', min=0.0, max=1e5, live=True),
+    Param('kd', 8.0, "Derivative gain, 1/s (inertia_scaled) or N*m*s/rad (literal)", unit='1/s', min=0.0, max=1e4,
+          live=True),
+    Param('ke', 8.0, 'Error filter parameter of e1 = e_dot + ke e (SPR needs kd >= ke; in literal kd/J_nom >= ke)',
+          unit='1/s', min=0.0, max=1e4, live=True),
+    Param('g1', 0.08, 'Adaptation gain of beta (0 = no beta adaptation)', min=0.0, max=1e3, live=True),
+    Param('g2', 0.0, 'Adaptation gain of the inertia ratio (0 = inertia known)', min=0.0, max=1e3, live=True),
+    Param('deadband_deg', 1.4, 'No update while |e| is below this', unit='deg', min=0.0, max=45.0, live=True),
+    Param('cutoff_hz', DEFAULT_CUTOFF_HZ, 'Estimator filter cutoff omega_c', unit='Hz', min=0.01, max=1000.0),
+    Param('j_nom', 0.0, 'Nominal inertia J_nom (0 = from known_terms)', unit='kg*m^2', min=0.0, max=100.0),
+    Param('pd_form', 'inertia_scaled', "'inertia_scaled': xi = J_bar (theta_d_ddot + kd e_dot + kp e) - ... "
+          "(Eq. 3); 'literal': xi = J_bar theta_d_ddot + kp e + kd e_dot - ... (as printed)",
+          choices=('inertia_scaled', 'literal')),
+    Param('adaptation_units', 'deg', "Units of e1 in the update laws: 'rad' or 'deg' (reading (b))",
+          choices=('rad', 'deg')),
+    Param('update_sign', 'lyapunov', "'lyapunov' (stable for e = theta_d - theta) or 'paper' (the printed signs; "
+          'diverges, kept for comparison)', choices=('lyapunov', 'paper')),
+    Param('saturation_policy', 'skip', "'skip': no update on a step whose phi was clipped; 'update': update anyway",
+          choices=('skip', 'update')),
+    Param('inertia_regressor', 'measured', "Regressor of the inertia-ratio update: 'measured' (theta_ddot "
+          "estimate, the paper) or 'desired' (theta_d_ddot)", choices=('measured', 'desired')),
+    Param('phi_min_deg', -45.0, 'Lower servo travel limit for the command', unit='deg', min=-90.0, max=90.0),
+    Param('phi_max_deg', 45.0, 'Upper servo travel limit for the command', unit='deg', min=-90.0, max=90.0),
+    Param('adapt', True, 'Adaptation enabled (service ~/set_adaptation sets this parameter too)', live=True),
+    Param('beta0', [0.0] * N_BETA, f'Initial beta estimates, {N_BETA} values (cold start)', unit='N*m',
+          min=-BETA_LIMIT, max=BETA_LIMIT, length=N_BETA),
+    Param('gain_weights', [1.0] * N_BETA, 'Per-basis multipliers of g1 (> 0)', min=0.0, length=N_BETA),
+    Param('inertia_ratio0', 1.0, 'Initial inertia ratio Lambda = J_bar/J_nom', min=INERTIA_RATIO_RANGE[0],
+          max=INERTIA_RATIO_RANGE[1]),
+    Param('projection', False, 'Parameter projection (beyond the paper): clip Lambda and beta'),
+    Param('inertia_ratio_min', 0.3, 'Projection: lower bound of Lambda', min=1e-3, max=100.0),
+    Param('inertia_ratio_max', 3.0, 'Projection: upper bound of Lambda', min=1e-3, max=100.0),
+    Param('beta_bound', 5.0, 'Projection: |beta_i| bound', unit='N*m', min=1e-6, max=BETA_LIMIT),
+    Param('estimates_file', '', 'Warm start: load estimates from this YAML at start (values outside the ranges of '
+          'beta0/inertia_ratio0 refuse start-up; a missing or unreadable file is a warning and a cold start); '
+          'default path of ~/save_estimates'),
+    Param('estimates_file_required', False, 'A missing or unreadable estimates_file refuses start-up (exit 2) '
+          'instead of a cold start'),
+    Param('safe_phi_deg', 0.0, 'Wing command held while no encoder sample is fresh, a sample is rejected or the '
+          'source reports a fault; inside [phi_min_deg, phi_max_deg]', unit='deg', min=-90.0, max=90.0),
+    Param('stale_periods', 3.0, 'A sample older than this many periods is stale (timer trigger): hold '
+          'safe_phi_deg', min=0.5, max=1000.0),
+    Param('ready_wait_for', '', "trigger 'sample' (lockstep): comma-separated node names (e.g. plant_sim,"
+          'state_recorder,wdm_bag_recorder) whose /wdm/ready announcement the first step waits for, every output '
+          'topic matched in both directions (wdm_ros.readiness); empty = at once'),
+    *input_guard.PARAMS,      # input guard and fault/resume protocol (wdm_core/input_guard.py, wdm_core/resume.py)
+    *adaptation.PARAMS,       # the adaptation laws beyond the paper's (docs/controller.md)
+    *servo_comp.PARAMS,
+)
 
 
-@dataclass(frozen=True)
-class ControllerSettings:
-    """Everything the controller node needs, in SI units (built by :func:`settings_from_params`)."""
-
-    config: ControllerConfig
-    known_terms: str          # name or path of the known-terms file (Table 2)
-    trajectory: str           # preset name
-    trigger: str              # 'timer' | 'sample'
-    rate_hz: float            # Hz
-    estimates_file: str       # '' = none; warm start from it when it exists
-    safe_phi: float           # rad, held while the encoder is stale
-    stale_periods: float      # periods after which a sample counts as stale
-    estimates_file_required: bool = False   # missing/unreadable estimates_file refuses start-up
-
-    def make_controller(self) -> 'AdaptiveController':
-        """A fresh AdaptiveController (known terms loaded, trajectory preset built, warm start applied)."""
-        from wdm_core.params import load_plant_params
-        try:
-            known = load_plant_params(self.known_terms)
-        except ConfigError as exc:
-            raise ConfigError('known_terms', f'{self.known_terms!r}: {exc.message}') from None
-        controller = AdaptiveController(self.config, known, Trajectory.preset(self.trajectory))
-        controller.start_note = 'cold start (no estimates_file set)'
-        if self.estimates_file:
-            try:
-                data = load_estimates_yaml(self.estimates_file)
-            except ConfigError as exc:
-                if self.estimates_file_required:
-                    raise ConfigError('estimates_file', exc.message + ' (estimates_file_required is true)') from None
-                controller.start_note = (f'cold start: estimates_file unusable ({exc.message}); using beta0 and '
-                                         'inertia_ratio0 (set estimates_file_required: true to refuse instead)')
-            else:
-                controller.load_estimates(data, 'estimates_file')
-                controller.start_note = f'warm start from {self.estimates_file}'
-        return controller
-
-
-def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
-    """Convert parameter values (ROS names, degrees in ``_deg`` keys) to validated settings.
-
-    Missing keys take :data:`PARAM_DEFAULTS`; unknown keys raise ConfigError.
-    """
-    unknown = sorted(set(values) - set(PARAM_DEFAULTS) - {'use_sim_time'})
-    if unknown:
-        raise ConfigError(unknown[0], f'unknown parameter; known: {sorted(PARAM_DEFAULTS)}')
-    v = {**PARAM_DEFAULTS, **{k: val for k, val in values.items() if k != 'use_sim_time'}}
-    if v['trigger'] not in ('timer', 'sample'):
-        raise ConfigError('trigger', f"must be 'timer' or 'sample', got {v['trigger']!r}")
-    for name in ('rate_hz', 'stale_periods'):
-        if not (isinstance(v[name], (int, float)) and math.isfinite(v[name]) and v[name] > 0):
-            raise ConfigError(name, f'must be a positive number, got {v[name]!r}')
-    if not math.isfinite(v['safe_phi_deg']):
-        raise ConfigError('safe_phi_deg', 'must be finite')
+def literal_j_nom(s: Any) -> float:
+    """J_nom (kg*m^2) of settings ``s``: ``j_nom``, or with 0 the known-terms file's inertia (Table 2: 0.109)."""
+    if s.j_nom > 0.0:
+        return float(s.j_nom)
+    from wdm_core.params import load_plant_params
     try:
-        beta0 = tuple(float(b) for b in v['beta0'])
-    except (TypeError, ValueError):
-        raise ConfigError('beta0', f"must be {N_BETA} numbers (N*m), got {v['beta0']!r}") from None
-    try:
-        gain_weights = tuple(float(w) for w in v['gain_weights'])
-    except (TypeError, ValueError):
-        raise ConfigError('gain_weights', f"must be {N_BETA} numbers, got {v['gain_weights']!r}") from None
-    law = adaptation.check_law(v['adaptation_law'])
-    pe = adaptation.settings_from_params(v, 1.0 / float(v['rate_hz']))
-    try:
-        config = ControllerConfig(
-            kp=float(v['kp']), kd=float(v['kd']), ke=float(v['ke']), g1=float(v['g1']), g2=float(v['g2']),
-            deadband=math.radians(float(v['deadband_deg'])), period=1.0 / float(v['rate_hz']),
-            cutoff_hz=float(v['cutoff_hz']), j_nom=float(v['j_nom']), pd_form=str(v['pd_form']),
-            adaptation_units=str(v['adaptation_units']), update_sign=str(v['update_sign']),
-            saturation_policy=str(v['saturation_policy']), inertia_regressor=str(v['inertia_regressor']),
-            phi_min=math.radians(float(v['phi_min_deg'])), phi_max=math.radians(float(v['phi_max_deg'])),
-            adapt=bool(v['adapt']), beta0=beta0, gain_weights=gain_weights,  # type: ignore[arg-type]
-            inertia_ratio0=float(v['inertia_ratio0']), projection=bool(v['projection']),
-            inertia_ratio_min=float(v['inertia_ratio_min']), inertia_ratio_max=float(v['inertia_ratio_max']),
-            beta_bound=float(v['beta_bound']), adaptation_law=law, pe=pe,
-            servo_compensation=bool(v['servo_compensation']),
-            comp_servo_time_constant=float(v['comp_servo_time_constant_s']),
-            comp_servo_rate=math.radians(float(v['comp_servo_rate_deg_s'])))
-    except (TypeError, ValueError) as exc:
-        raise ConfigError('parameters', f'a value has the wrong type: {exc}') from None
-    try:
-        config.validate()
+        return float(load_plant_params(s.known_terms).inertia)
     except ConfigError as exc:
-        # name the ROS parameter, not the dataclass field
-        ros_name = {'deadband': 'deadband_deg', 'phi_min': 'phi_min_deg', 'phi_max': 'phi_max_deg',
-                    'period': 'rate_hz'}.get(exc.param, exc.param)
-        raise ConfigError(ros_name, exc.message) from None
-    if not float(v['phi_min_deg']) <= float(v['safe_phi_deg']) <= float(v['phi_max_deg']):
-        raise ConfigError('safe_phi_deg', f"{v['safe_phi_deg']:g} deg lies outside the travel [phi_min_deg, "
-                          f"phi_max_deg] = [{v['phi_min_deg']:g}, {v['phi_max_deg']:g}] deg; choose a value inside")
-    Estimator(config.period, config.cutoff_hz)  # cutoff vs Nyquist
-    Trajectory.preset(str(v['trajectory']))  # an unknown preset raises ConfigError('trajectory', ...)
-    return ControllerSettings(config=config, known_terms=str(v['known_terms']), trajectory=str(v['trajectory']),
-                              trigger=str(v['trigger']), rate_hz=float(v['rate_hz']),
-                              estimates_file=str(v['estimates_file']),
-                              safe_phi=math.radians(float(v['safe_phi_deg'])),
-                              stale_periods=float(v['stale_periods']),
-                              estimates_file_required=bool(v['estimates_file_required']))
+        raise ConfigError('known_terms', f'{s.known_terms!r}: {exc.message}') from None
+
+
+def controller_spr(s: Any) -> SprReport:
+    """The SPR test of settings ``s`` (the one check, start-up and live): the error-dynamics gains are kp, kd
+    ('inertia_scaled') or kp/J_nom, kd/J_nom ('literal': J_nom s^2 + kd s + kp)."""
+    kp, kd = s.kp, s.kd
+    if s.pd_form == 'literal':
+        j = literal_j_nom(s)
+        kp, kd = kp / j, kd / j
+    return spr_report(kp, kd, s.ke)
+
+
+def _check_settings(s: Any) -> None:
+    """The controller's cross-field checks (ConfigError naming the ROS parameter)."""
+    if not s.phi_min < s.phi_max:
+        raise ConfigError('phi_max_deg', f'must exceed phi_min_deg ({math.degrees(s.phi_min):g} deg), '
+                          f'got {math.degrees(s.phi_max):g} deg')
+    if not s.phi_min <= s.safe_phi <= s.phi_max:
+        raise ConfigError('safe_phi_deg', f'{math.degrees(s.safe_phi):g} deg lies outside the travel [phi_min_deg, '
+                          f'phi_max_deg] = [{math.degrees(s.phi_min):g}, {math.degrees(s.phi_max):g}] deg; '
+                          'choose a value inside')
+    if not all(w > 0.0 for w in s.gain_weights):
+        raise ConfigError('gain_weights', f'must be {N_BETA} positive numbers, got {list(s.gain_weights)!r}')
+    if not s.inertia_ratio_min < s.inertia_ratio_max:
+        raise ConfigError('inertia_ratio_min', 'need 0 < inertia_ratio_min < inertia_ratio_max')
+    s.pe.validate()                             # (checked whichever law runs, so a switch cannot fail later)
+    report = controller_spr(s)
+    if not report.accepted:
+        bad = next((n for n in ('kp', 'kd', 'ke') if not getattr(s, n) > 0.0), 'kd')
+        raise ConfigError(bad, 'SPR condition violated: ' + report.message)
+    Estimator(s.period, s.cutoff_hz)            # cutoff vs Nyquist (ConfigError('cutoff_hz'))
+    input_guard.guard_config(s).validate()      # plausible range, rates
+    resume.resume_config(s).validate()
+
+
+def _make_controller(self: Any) -> 'AdaptiveController':
+    """A fresh AdaptiveController (known terms loaded, trajectory preset built, warm start applied)."""
+    from wdm_core.params import load_plant_params
+    try:
+        known = load_plant_params(self.known_terms)
+    except ConfigError as exc:
+        raise ConfigError('known_terms', f'{self.known_terms!r}: {exc.message}') from None
+    controller = AdaptiveController(self, known, Trajectory.preset(self.trajectory))
+    controller.start_note = 'cold start (no estimates_file set)'
+    if self.estimates_file:
+        try:
+            data = load_estimates_yaml(self.estimates_file)
+        except ConfigError as exc:
+            if self.estimates_file_required:
+                raise ConfigError('estimates_file', exc.message + ' (estimates_file_required is true)') from None
+            controller.start_note = (f'cold start: estimates_file unusable ({exc.message}); using beta0 and '
+                                     'inertia_ratio0 (set estimates_file_required: true to refuse instead)')
+        else:
+            controller.load_estimates(data, 'estimates_file')
+            controller.start_note = f'warm start from {self.estimates_file}'
+    return controller
+
+
+def _pe(self: Any) -> adaptation.PredictionErrorSettings:
+    """The prediction-error law's settings (period = 1/rate_hz s)."""
+    return adaptation.PredictionErrorSettings(
+        period=self.period, filter_lambda=self.pe_filter_lambda, forgetting=self.pe_forgetting,
+        trace_max=self.pe_trace_max, p0=self.pe_p0, noise=self.pe_noise, inertia_ratio_min=self.pe_inertia_ratio_min,
+        inertia_ratio_max=self.pe_inertia_ratio_max, beta_min=self.pe_beta_min, beta_max=self.pe_beta_max,
+        rms_time=self.pe_rms_time_s)
+
+
+SCHEMA = Schema('adaptive_controller', PARAMS, checks=(_check_settings,), settings_name='ControllerConfig',
+                namespace={'period': property(lambda self: 1.0 / self.rate_hz, doc='Control period T = 1/rate_hz, s.'),
+                           'pe': property(_pe), 'make_controller': _make_controller})
+#: The controller's settings (generated from :data:`SCHEMA`; SI units: ``deadband``, ``phi_min``, ``phi_max``,
+#: ``safe_phi``, ``theta_min``, ... in rad, ``max_theta_rate``, ``comp_servo_rate`` in rad/s; ``period`` and
+#: ``pe`` derived).  ``ControllerConfig(kp=...)`` changes fields from the defaults; ``validate()`` checks all.
+ControllerConfig = SCHEMA.settings_type
+ControllerSettings = ControllerConfig      # the node's settings and the law's are one object
+#: ``{name: default}`` of the node's parameters (ROS names and units; a view of :data:`SCHEMA`).
+PARAM_DEFAULTS: dict[str, Any] = SCHEMA.defaults()
+
+
+def settings_from_params(values: Mapping[str, Any]) -> Any:
+    """The validated ControllerConfig for parameter values (ROS names, degrees in ``_deg`` keys).
+
+    Missing keys take their defaults; unknown keys, wrong types, out-of-range values and failed
+    cross-field checks (the SPR condition included) raise ConfigError naming the ROS parameter.
+    """
+    return SCHEMA.build(values)
 
 
 def load_params_yaml(path: str, node_name: str = 'adaptive_controller') -> dict[str, Any]:

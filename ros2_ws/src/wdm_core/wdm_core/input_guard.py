@@ -20,9 +20,11 @@ from __future__ import annotations
 import math
 from collections import Counter
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Any, Optional
 
 from wdm_core.errors import ConfigError
+from wdm_core.schema import Param, check_value
 
 # Hold reasons (the same numbers as the wdm_msgs/ControllerState HOLD_* constants).
 HOLD_NONE = 0
@@ -39,17 +41,28 @@ HOLD_NAMES = {HOLD_NONE: 'none', HOLD_NO_SAMPLE: 'no encoder sample yet', HOLD_S
               HOLD_SOURCE_FAULT: 'source reports a fault', HOLD_STEP_ERROR: 'control step failed',
               HOLD_RECOVERING: 'collecting good samples to resume'}
 
-#: Defaults of the guard's node parameters (ROS names; merged into wdm_core.control.PARAM_DEFAULTS).
-GUARD_PARAM_DEFAULTS: dict[str, Any] = {
-    'theta_min_deg': -90.0,          # plausible pitch range, deg
-    'theta_max_deg': 90.0,
-    'max_theta_rate_deg_s': 1000.0,  # a faster change between two samples is a jump, deg/s (bridge: 1000)
-    'max_future_s': 0.1,             # a stamp further ahead of the controller's clock is invalid, s
-    'resume_samples': 10,            # consecutive good samples before resuming after a hold
-    'resume_ramp_s': 1.5,            # blend from the held angle back onto the maneuver, s
-    'fault_rollback_s': 1.5,         # on a fault, estimates go back to their value this long before, s
-    'brief_gap_s': 0.25,             # a hold of only stale samples up to this long is a gap, not a fault, s
-}
+#: The guard's and the fault/resume protocol's node parameters (ROS names), part of the controller's
+#: schema (wdm_core.control.SCHEMA).
+PARAMS: tuple[Param, ...] = (
+    Param('theta_min_deg', -90.0, 'Plausible pitch range, lower end: a sample below is rejected', unit='deg',
+          min=-360.0, max=360.0),
+    Param('theta_max_deg', 90.0, 'Plausible pitch range, upper end', unit='deg', min=-360.0, max=360.0),
+    Param('max_theta_rate_deg_s', 1000.0, 'A sample moving faster than this from the previous one is rejected as '
+          'a jump (the bridge: 1000)', unit='deg/s', min=1.0, max=1e6),
+    Param('max_future_s', 0.1, "Trigger timer: a sample stamped further ahead of the controller's clock is "
+          'rejected (future stamp or clock stepped back)', unit='s', min=0.0, max=10.0),
+    Param('resume_samples', 10, 'After a safe hold: consecutive good samples (which restart the estimator) '
+          'before control resumes', min=5, max=100000),
+    Param('resume_ramp_s', 1.5, 'On resume: the reference blends from the held angle onto the running maneuver '
+          'over this time, adaptation frozen', unit='s', min=0.0, max=60.0),
+    Param('fault_rollback_s', 1.5, 'On a fault the estimates return to their value this long before the hold '
+          'began (undoes adaptation on samples a fault detector flagged late)', unit='s', min=0.0, max=60.0),
+    Param('brief_gap_s', 0.25, 'A hold with only stale samples (no rejected or fault-marked one) up to this '
+          'long is a gap: control carries on at the next fresh sample, no rollback or ramp', unit='s',
+          min=0.0, max=60.0),
+)
+#: ``{name: default}`` of :data:`PARAMS` (a view, not a second declaration).
+GUARD_PARAM_DEFAULTS: dict[str, Any] = {p.name: p.default for p in PARAMS}
 
 
 @dataclass(frozen=True)
@@ -141,17 +154,18 @@ class InputGuard:
         return HOLD_NONE, age
 
 
+def guard_config(s: Any) -> GuardConfig:
+    """GuardConfig of the controller's settings ``s`` (SI fields theta_min, theta_max (rad), max_theta_rate
+    (rad/s), max_future_s, stale_periods, period (s)); not yet validated."""
+    return GuardConfig(theta_min=s.theta_min, theta_max=s.theta_max, max_rate=s.max_theta_rate,
+                       stale_age=float(s.stale_periods) * float(s.period), max_future=s.max_future_s,
+                       min_dt=0.5 * float(s.period))
+
+
 def guard_config_from_params(values: dict[str, Any], period: float, stale_periods: float) -> GuardConfig:
-    """GuardConfig from node parameter values (``GUARD_PARAM_DEFAULTS`` names; degrees in ``_deg`` keys),
-    control period (s) and stale_periods; ConfigError naming a bad parameter."""
-    v = {**GUARD_PARAM_DEFAULTS, **{k: values[k] for k in GUARD_PARAM_DEFAULTS if k in values}}
-    try:
-        cfg = GuardConfig(theta_min=math.radians(float(v['theta_min_deg'])),
-                          theta_max=math.radians(float(v['theta_max_deg'])),
-                          max_rate=math.radians(float(v['max_theta_rate_deg_s'])),
-                          stale_age=float(stale_periods) * float(period), max_future=float(v['max_future_s']),
-                          min_dt=0.5 * float(period))
-    except (TypeError, ValueError) as exc:
-        raise ConfigError('theta_min_deg', f'guard parameters must be numbers: {exc}') from None
+    """GuardConfig from node parameter values (:data:`PARAMS` names; degrees in ``_deg`` keys, converted by
+    the schema's rule), control period (s) and stale_periods; ConfigError naming a bad parameter."""
+    fields = {p.field: p.to_si(check_value(p, values.get(p.name, p.default))) for p in PARAMS}
+    cfg = guard_config(SimpleNamespace(**fields, stale_periods=stale_periods, period=period))
     cfg.validate()
     return cfg

@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Any, Optional
 
 from wdm_core.errors import ConfigError
@@ -145,6 +146,11 @@ class FaultResume:
         if self.phase == PHASE_RUN and self.settling == 0:
             self.controller.adapting = self.user_adapting
 
+    def reconfigure(self, config: Any) -> None:
+        """Live settings (wdm_core.control.AdaptiveController.reconfigure) and their ``adapt`` switch."""
+        self.controller.reconfigure(config)
+        self.set_adapting(config.adapt)
+
     def reset_estimates(self) -> None:
         """Back to the configured initial estimates; the rollback history restarts from them."""
         self.controller.reset_estimates()
@@ -233,15 +239,18 @@ class FaultResume:
         return Outcome(res, HOLD_NONE, self.phase)
 
 
+def resume_config(s: Any) -> ResumeConfig:
+    """ResumeConfig of the controller's settings ``s`` (fields resume_samples, resume_ramp_s, fault_rollback_s,
+    brief_gap_s, period (s)); not yet validated."""
+    return ResumeConfig(resume_samples=s.resume_samples, ramp_s=s.resume_ramp_s, rollback_s=s.fault_rollback_s,
+                        period=float(s.period), brief_gap_s=s.brief_gap_s)
+
+
 def resume_config_from_params(values: dict[str, Any], period: float) -> ResumeConfig:
-    """ResumeConfig from node parameter values (wdm_core.input_guard.GUARD_PARAM_DEFAULTS names), period (s)."""
-    from wdm_core.input_guard import GUARD_PARAM_DEFAULTS
-    v = {**GUARD_PARAM_DEFAULTS, **{k: values[k] for k in GUARD_PARAM_DEFAULTS if k in values}}
-    try:
-        cfg = ResumeConfig(resume_samples=int(v['resume_samples']), ramp_s=float(v['resume_ramp_s']),
-                           rollback_s=float(v['fault_rollback_s']), period=float(period),
-                           brief_gap_s=float(v['brief_gap_s']))
-    except (TypeError, ValueError) as exc:
-        raise ConfigError('resume_samples', f'resume parameters must be numbers: {exc}') from None
+    """ResumeConfig from node parameter values (wdm_core.input_guard.PARAMS names), period (s); validated."""
+    from wdm_core.input_guard import PARAMS
+    from wdm_core.schema import check_value
+    fields = {p.field: check_value(p, values.get(p.name, p.default)) for p in PARAMS}
+    cfg = resume_config(SimpleNamespace(**fields, period=period))
     cfg.validate()
     return cfg

@@ -22,19 +22,20 @@ from typing import Any
 
 import numpy as np
 
-#: The controller's servo-compensation parameters (ROS names), merged into control.PARAM_DEFAULTS.
-PARAM_DEFAULTS: dict[str, Any] = {
-    'servo_compensation': False,
-    'comp_servo_time_constant_s': 0.02,
-    'comp_servo_rate_deg_s': 400.0,
-}
-#: (description, min, max) of each, for the node's declarations.
-PARAM_DOCS: dict[str, tuple[str, Any, Any]] = {
-    'servo_compensation': ('Servo-lag compensation (beyond the paper): command phi so that the modelled servo\'s '
-                           'mean position over the next period is xi/M_a2 (wdm_core/servo_comp.py)', None, None),
-    'comp_servo_time_constant_s': ('servo_compensation: the servo lag the controller assumes, s', 1e-4, 1.0),
-    'comp_servo_rate_deg_s': ('servo_compensation: the servo rate limit the controller assumes, deg/s', 1.0, 1e4),
-}
+from wdm_core.schema import Param
+
+#: The controller's servo-compensation parameters (ROS names), part of the controller's schema
+#: (wdm_core.control.SCHEMA).
+PARAMS: tuple[Param, ...] = (
+    Param('servo_compensation', False, "Servo-lag compensation (beyond the paper): command phi so that the modelled "
+          "servo's mean position over the next period is xi/M_a2 (wdm_core/servo_comp.py)"),
+    Param('comp_servo_time_constant_s', 0.02, 'servo_compensation: the servo lag the controller assumes', unit='s',
+          min=1e-4, max=1.0),
+    Param('comp_servo_rate_deg_s', 400.0, 'servo_compensation: the servo rate limit the controller assumes',
+          unit='deg/s', min=1.0, max=1e4),
+)
+#: ``{name: default}`` of :data:`PARAMS` (a view, not a second declaration).
+PARAM_DEFAULTS: dict[str, Any] = {p.name: p.default for p in PARAMS}
 
 
 class ServoModel:

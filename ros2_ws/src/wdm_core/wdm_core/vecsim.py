@@ -47,10 +47,10 @@ def case_from_values(name: str, plant_values: dict[str, Any], controller_values:
     if plant_model is not None:
         cfg = _replace(cfg, plant_model=plant_model)
     settings = settings_from_params(controller_values)
-    law = law or settings.config.adaptation_law
+    law = law or settings.adaptation_law
     if law not in LAWS:
         raise ConfigError('law', f'must be one of {list(LAWS)}, got {law!r}')
-    return CaseSpec(name, cfg, settings, law, settings.config.servo_compensation)
+    return CaseSpec(name, cfg, settings, law, settings.servo_compensation)
 
 
 def _replace(cfg: PlantSimConfig, **changes: Any) -> PlantSimConfig:
@@ -82,7 +82,7 @@ def _case_row(case: CaseSpec, seed: int) -> np.ndarray:
     from wdm_core.plant import Plant
     K = vec_kernel
     row = np.zeros(K.NC)
-    pm, cfg, sv = case.plant.plant_model, case.controller.config, case.plant.servo
+    pm, cfg, sv = case.plant.plant_model, case.controller, case.plant.servo
     p, tm = pm.p, pm.test_model
     if p.stall_enabled or p.arm_normal_cda != 0.0:
         raise ConfigError('plant_params', 'the robustness kernel models linear lift and no arm term only')
@@ -113,7 +113,7 @@ def _case_row(case: CaseSpec, seed: int) -> np.ndarray:
         K.J_NOM: cfg.j_nom if cfg.j_nom > 0.0 else load_plant_params(case.controller.known_terms).inertia,
         K.B0: cfg.beta0[0], K.B1: cfg.beta0[1], K.B2: cfg.beta0[2], K.B3: cfg.beta0[3], K.RATIO0: cfg.inertia_ratio0,
         K.LAW: {'gradient': K.LAW_GRADIENT, 'prediction_error': K.LAW_PE, 'oracle': K.LAW_ORACLE}[case.law],
-        K.COMP: float(case.servo_compensation), K.C_TAU: cfg.comp_servo_time_constant, K.C_RATE: cfg.comp_servo_rate, K.T_TH0: tp.theta0, K.T_A1: tp.a1, K.T_F1: tp.f1, K.T_A2: tp.a2,
+        K.COMP: float(case.servo_compensation), K.C_TAU: cfg.comp_servo_time_constant_s, K.C_RATE: cfg.comp_servo_rate, K.T_TH0: tp.theta0, K.T_A1: tp.a1, K.T_F1: tp.f1, K.T_A2: tp.a2,
         K.T_F2: tp.f2, K.SEED: float(seed)}
     for i, v in values.items():
         row[i] = v
@@ -135,18 +135,18 @@ def simulate(cases: Sequence[CaseSpec], cycles: float, integration_rate_hz: Opti
     c0 = cases[0]
     ctl0 = c0.controller
     tp0 = PRESETS[ctl0.trajectory]
-    pe0 = ctl0.config.pe
+    pe0 = ctl0.pe
     for c in cases:
         tp = PRESETS[c.controller.trajectory]
         if (c.plant.step_period != c0.plant.step_period or c.controller.known_terms != ctl0.known_terms
                 or (tp.period, tp.hold, tp.blend) != (tp0.period, tp0.hold, tp0.blend)
-                or c.controller.config.period != ctl0.config.period
-                or c.controller.config.cutoff_hz != ctl0.config.cutoff_hz or c.controller.config.pe != pe0
+                or c.controller.period != ctl0.period
+                or c.controller.cutoff_hz != ctl0.cutoff_hz or c.controller.pe != pe0
                 or c.plant.counts_per_rev != c0.plant.counts_per_rev):
             raise ConfigError('cases', f'case {c.name!r} differs in step period, timing, known terms, estimator '
                               'or pe_* settings')
     from wdm_core.estimator import Estimator
-    est = Estimator(ctl0.config.period, ctl0.config.cutoff_hz)
+    est = Estimator(ctl0.period, ctl0.cutoff_hz)
     known = load_plant_params(ctl0.known_terms)
     duration = cycles * tp0.period
     kk = np.zeros(K.NK)
@@ -157,7 +157,7 @@ def simulate(cases: Sequence[CaseSpec], cycles: float, integration_rate_hz: Opti
                  K.K_D2: known.drag_coeffs[0], K.K_D1: known.drag_coeffs[1], K.K_D0: known.drag_coeffs[2],
                  K.K_MGC: known.mass * known.gravity * known.c, K.K_CS: count_size(c0.plant.counts_per_rev),
                  K.K_RATE: integration_rate_hz if integration_rate_hz is not None else c0.plant.integration_rate_hz,
-                 K.K_DUR: duration, K.K_CTL_T: ctl0.config.period, K.K_LAM: pe0.filter_lambda,
+                 K.K_DUR: duration, K.K_CTL_T: ctl0.period, K.K_LAM: pe0.filter_lambda,
                  K.K_NOISE: pe0.noise, K.K_FORGET: pe0.forgetting, K.K_TRMAX: pe0.trace_max, K.K_P0: pe0.p0,
                  K.K_RMS_A: 1.0 - math.exp(-pe0.period / pe0.rms_time)}.items():
         kk[i] = v
