@@ -40,8 +40,9 @@ adaptive_controller:
     adaptation_law: gradient    # gradient (the paper's) | prediction_error (RLS, wdm_core/adaptation.py)
     pe_filter_lambda: 5.0       # rad/s, filter lambda^2/(s+lambda)^2 on both sides of the plant equation
     pe_forgetting: 0.03         # 1/s, forgetting rate while tr(P) < pe_trace_max
-    pe_trace_max: 50.0          # covariance trace bound
-    pe_p0: 3.0                  # P0 = pe_p0 I
+    pe_trace_max: 100.0         # covariance trace bound
+    pe_p0: 20.0                 # (N m)^2, P0 of each beta_i
+    pe_p0_inertia_ratio: 0.5    # P0 of Lambda (smaller: no Lambda jump in the unexcited start)
     pe_noise: 1.0               # (N m)^2, sample weight
     pe_inertia_ratio_min: 0.5   # projection of Lambda
     pe_inertia_ratio_max: 2.0

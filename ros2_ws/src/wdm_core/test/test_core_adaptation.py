@@ -39,6 +39,31 @@ def test_rls_weights_samples_by_noise_and_is_batched():
     assert np.allclose(cov2[0], [[2.0, 0.0], [0.0, 4.0]]) and np.allclose(cov2[1], [[4.0, 0.0], [0.0, 0.8]])
 
 
+def test_initial_covariance_is_a_prior_per_parameter():
+    """P0 = diag(pe_p0 x4, pe_p0_inertia_ratio); without forgetting, RLS from it solves the regularized normal
+    equations (Phi'Phi/m2 + P0^-1) (p - p_init) = Phi'(y - Phi p_init)/m2: a small Lambda entry holds Lambda
+    near its start where the data say little, and not where they say much."""
+    s = PredictionErrorSettings(period=T, p0=20.0, p0_inertia_ratio=0.5)
+    law = PredictionErrorLaw(s, np.zeros((1, 4)), np.ones(1), 0.109)
+    assert np.array_equal(law.cov[0], np.diag([20.0, 20.0, 20.0, 20.0, 0.5]))
+    rng = np.random.default_rng(3)
+    p_init = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
+    p_true = np.array([0.5, -1.0, 2.0, 3.0, 1.6])
+    for scale in (0.05, 5.0):          # the Lambda regressor weak, then strong
+        phi = rng.normal(size=(50, 5)) * np.array([1.0, 1.0, 1.0, 1.0, scale])
+        y = phi @ p_true
+        p, cov = p_init[None].copy(), law.cov.copy()
+        for k in range(len(y)):
+            p, cov, _ = rls_update(p, cov, phi[k][None], np.array([y[k]]), noise=s.noise)
+        expected = p_init + np.linalg.solve(phi.T @ phi / s.noise + np.diag(1.0 / s.p0_diag),
+                                            phi.T @ (y - phi @ p_init) / s.noise)
+        assert np.allclose(p[0], expected, atol=1e-9)
+        if scale < 1.0:
+            assert abs(p[0, 4] - 1.0) < 0.1        # weak data: Lambda stays near its start
+        else:
+            assert abs(p[0, 4] - 1.6) < 0.01       # strong data: identified
+
+
 def test_projection_keeps_the_bounds_and_leaves_inside_points_alone():
     lower, upper = np.array([-1.0, 0.5]), np.array([2.0, 2.0])
     p = np.array([[5.0, 0.1], [-3.0, 3.0], [0.5, 1.0], [np.inf, -np.inf]])
@@ -85,7 +110,7 @@ def test_filter_matrices_are_the_exact_zoh_discretization():
 def test_law_identifies_a_simulated_plant_equation_exactly():
     """Plant obeying the controller's model exactly: J theta_ddot = xi + known + beta.F (held xi, 1 kHz)."""
     beta_true, ratio_true, j_nom = np.array([0.3, -2.0, 1.5, -5.0]), 1.4, 0.109
-    s = PredictionErrorSettings(period=T, forgetting=0.0, p0=10.0)
+    s = PredictionErrorSettings(period=T, forgetting=0.0, p0=10.0, p0_inertia_ratio=10.0)
     law = PredictionErrorLaw(s, np.zeros((1, 4)), np.ones(1), j_nom)
     theta, omega, n_sub = 0.2, 0.0, 16
     for k in range(61 * 60):
@@ -110,6 +135,7 @@ def test_law_identifies_a_simulated_plant_equation_exactly():
 
 def test_parameters_are_validated_with_the_ros_name():
     for key, bad in (('adaptation_law', 'rls'), ('pe_filter_lambda', -1.0), ('pe_forgetting', math.nan),
+                     ('pe_p0_inertia_ratio', 0.0), ('pe_p0_inertia_ratio', math.inf),
                      ('pe_beta_min', [1.0, 2.0]), ('pe_inertia_ratio_min', 3.0)):
         with pytest.raises(ConfigError) as err:
             settings_from_params({key: bad})

@@ -25,7 +25,9 @@ Estimator (per case): the prediction error eps = y_f - phi . p, phi = [-F_f, J_n
     K = P phi / (m2 + phi' P phi),  p <- p + K eps,  P <- (P - K phi' P) / mu,
     mu = 1 - T r (1 - tr(P)/trace_max)_+    (bounded-trace forgetting, r = ``forgetting`` 1/s)
 
-m2 (``noise``, (N m)^2) weights the samples; with r = 0 this is exactly recursive least squares
+P0 = diag(p0 (N m)^2 for each beta_i, p0_inertia_ratio for Lambda): Lambda starts with a smaller covariance, so
+that in the first, unexcited seconds of a cold start (the maneuver's hold) it cannot jump on the little the
+filtered acceleration shows.  m2 (``noise``, (N m)^2) weights the samples; with r = 0 this is exactly recursive least squares
 (``rls_update`` on a static regression converges to the least-squares solution: tested).  After each
 update p is projected onto the box beta_min <= beta <= beta_max, Lambda_min <= Lambda <= Lambda_max
 (clipping; the box is convex, and clipping is the Euclidean projection onto it).
@@ -52,8 +54,9 @@ PARAM_DEFAULTS: dict[str, Any] = {
     'adaptation_law': 'gradient',
     'pe_filter_lambda': 5.0,
     'pe_forgetting': 0.03,
-    'pe_trace_max': 50.0,
-    'pe_p0': 3.0,
+    'pe_trace_max': 100.0,
+    'pe_p0': 20.0,
+    'pe_p0_inertia_ratio': 0.5,
     'pe_noise': 1.0,
     'pe_inertia_ratio_min': 0.5,
     'pe_inertia_ratio_max': 2.0,
@@ -71,8 +74,11 @@ PARAM_DOCS: dict[str, tuple[str, Any, Any]] = {
                          'the plant equation, rad/s', 0.1, 100.0),
     'pe_forgetting': ('prediction_error: forgetting rate r, 1/s (0 = none); scaled by (1 - tr(P)/pe_trace_max)', 0.0, 10.0),
     'pe_trace_max': ('prediction_error: covariance trace bound of the forgetting, (N m)^2 and 1 mixed '
-                     '(P0 = pe_p0 I has trace 5 pe_p0)', 1e-6, 1e9),
-    'pe_p0': ('prediction_error: initial covariance P0 = pe_p0 I ((N m)^2 for beta, 1 for Lambda)', 1e-9, 1e9),
+                     '(P0 has trace 4 pe_p0 + pe_p0_inertia_ratio)', 1e-6, 1e9),
+    'pe_p0': ('prediction_error: initial covariance of beta_0..3, P0 = diag(pe_p0 x4, pe_p0_inertia_ratio), '
+              '(N m)^2', 1e-9, 1e9),
+    'pe_p0_inertia_ratio': ('prediction_error: initial covariance of Lambda (the last diagonal entry of P0), 1; '
+                            'small: Lambda moves slowly in the unexcited first seconds', 1e-9, 1e9),
     'pe_noise': ('prediction_error: sample weight m2 in K = P phi/(m2 + phi\'P phi), (N m)^2', 1e-9, 1e9),
     'pe_inertia_ratio_min': ('prediction_error: projection, lower bound of Lambda', 1e-3, 100.0),
     'pe_inertia_ratio_max': ('prediction_error: projection, upper bound of Lambda', 1e-3, 100.0),
@@ -90,8 +96,9 @@ class PredictionErrorSettings:
     period: float                      # s, T
     filter_lambda: float = 5.0         # rad/s
     forgetting: float = 0.03           # 1/s
-    trace_max: float = 50.0
-    p0: float = 3.0
+    trace_max: float = 100.0
+    p0: float = 20.0                  # (N m)^2, beta block of P0
+    p0_inertia_ratio: float = 0.5     # 1, Lambda entry of P0
     noise: float = 1.0                 # (N m)^2
     inertia_ratio_min: float = 0.5
     inertia_ratio_max: float = 2.0
@@ -101,7 +108,7 @@ class PredictionErrorSettings:
 
     def validate(self) -> 'PredictionErrorSettings':
         """Raise ConfigError naming the ROS parameter of the first bad field; return self."""
-        for name in ('period', 'filter_lambda', 'trace_max', 'p0', 'noise', 'rms_time'):
+        for name in ('period', 'filter_lambda', 'trace_max', 'p0', 'p0_inertia_ratio', 'noise', 'rms_time'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ConfigError(_ros(name), f'must be a finite number > 0, got {value!r}')
@@ -119,6 +126,11 @@ class PredictionErrorSettings:
         if not all(lo < hi for lo, hi in zip(self.beta_min, self.beta_max)):
             raise ConfigError('pe_beta_min', f'each bound must be below pe_beta_max, got {self.beta_min} / {self.beta_max}')
         return self
+
+    @property
+    def p0_diag(self) -> np.ndarray:
+        """Diagonal of P0: pe_p0 ((N m)^2) for beta_0..3, pe_p0_inertia_ratio for Lambda."""
+        return np.array([self.p0] * N_BETA + [self.p0_inertia_ratio])
 
     @property
     def lower(self) -> np.ndarray:
@@ -141,7 +153,8 @@ def settings_from_params(values: Mapping[str, Any], period: float) -> Prediction
     try:
         s = PredictionErrorSettings(
             period=float(period), filter_lambda=float(v['pe_filter_lambda']), forgetting=float(v['pe_forgetting']),
-            trace_max=float(v['pe_trace_max']), p0=float(v['pe_p0']), noise=float(v['pe_noise']),
+            trace_max=float(v['pe_trace_max']), p0=float(v['pe_p0']),
+            p0_inertia_ratio=float(v['pe_p0_inertia_ratio']), noise=float(v['pe_noise']),
             inertia_ratio_min=float(v['pe_inertia_ratio_min']), inertia_ratio_max=float(v['pe_inertia_ratio_max']),
             beta_min=tuple(float(b) for b in v['pe_beta_min']), beta_max=tuple(float(b) for b in v['pe_beta_max']),
             rms_time=float(v['pe_rms_time_s']))
@@ -247,7 +260,7 @@ class PredictionErrorLaw:
         """Estimates to (beta (n, 4) N m, Lambda (n,)), covariance to P0 (the filter keeps its states)."""
         self.p = project_box(np.column_stack([np.atleast_2d(beta), np.asarray(ratio, dtype=float)]),
                              self.lower, self.upper)
-        self.cov = np.broadcast_to(np.eye(N_PAR) * self.s.p0, (self.n, N_PAR, N_PAR)).copy()
+        self.cov = np.broadcast_to(np.diag(self.s.p0_diag), (self.n, N_PAR, N_PAR)).copy()
         self.eps_ms = np.zeros(self.n)
         self.eps = np.zeros(self.n)
 

@@ -32,7 +32,7 @@ except ImportError:   # pragma: no cover - exercised where numba is absent
  LAW, COMP, C_TAU, C_RATE, T_TH0, T_A1, T_F1, T_A2, T_F2, SEED, NC) = range(62)
 # common scalars (array K)
 (K_STEP, K_EST_F, K_EST_T, K_TPER, K_HOLD, K_BLEND, K_PSI, K_GAMMA, K_ARM, K_LA, K_QS, K_U, K_DS, K_D2, K_D1, K_D0,
- K_MGC, K_CS, K_RATE, K_DUR, K_CTL_T, K_LAM, K_NOISE, K_FORGET, K_TRMAX, K_P0, K_RMS_A, NK) = range(28)
+ K_MGC, K_CS, K_RATE, K_DUR, K_CTL_T, K_LAM, K_NOISE, K_FORGET, K_TRMAX, K_P0, K_RMS_A, K_P0L, NK) = range(29)
 LAW_GRADIENT, LAW_PE, LAW_ORACLE = 0.0, 1.0, 2.0
 
 
@@ -141,6 +141,7 @@ def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, r
             beta[i] = p[i]
         ratio = p[4]
     cov = np.eye(5) * k[K_P0]
+    cov[4, 4] = k[K_P0L]
     xs = np.zeros((7, 2))
     u_prev = np.zeros(7)
     u = np.zeros(7)
