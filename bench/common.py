@@ -24,6 +24,7 @@ WS = ROOT / 'ros2_ws'
 INSTALL = WS / 'install'
 CTL_CFG = WS / 'src' / 'wdm_controller' / 'config'
 PLANT_CFG = WS / 'src' / 'wdm_plant_sim' / 'config'
+EXP_CFG = WS / 'src' / 'wdm_experiments' / 'config'
 PERIOD = 1.0 / 61.03          # s, the paper's control period
 EXPERIMENT = 'delta_adaptive'  # the configuration every rig benchmark runs (README's main command)
 

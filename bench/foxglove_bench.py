@@ -25,7 +25,7 @@ import sys
 import time
 from pathlib import Path
 
-from common import (CTL_CFG, EXPERIMENT, PLANT_CFG, ROOT, WS, cpu_seconds, exe, log, machine,
+from common import (CTL_CFG, EXP_CFG, EXPERIMENT, PLANT_CFG, ROOT, WS, cpu_seconds, exe, log, machine,
                     pcts, start, stop, write_json)
 
 sys.path.insert(0, str(WS / 'src' / 'wdm_foxglove' / 'test'))
@@ -165,7 +165,7 @@ def main(argv=None) -> int:
     stamp = _dt.datetime.now(_dt.timezone.utc).strftime('%Y%m%d-%H%M%S')
     work = Path(os.environ.get('TMPDIR', '/tmp')) / f'wdm_foxglove_bench_{stamp}'
     work.mkdir(parents=True)
-    cfg = CTL_CFG / f'{EXPERIMENT}.yaml'
+    cfg = EXP_CFG / f'{EXPERIMENT}.yaml'
     procs = [start([exe('wdm_plant_sim', 'plant_sim'), '--ros-args', '--params-file', PLANT_CFG / 'plant_sim.yaml',
                     '--params-file', cfg, '-p', 'lockstep:=false'], work / 'plant_sim.log'),
              start([exe('wdm_controller', 'adaptive_controller'), '--ros-args', '--params-file',

@@ -17,6 +17,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from wdm_core import batch
+from wdm_experiments.catalog import experiment_files
 from wdm_core.control import settings_from_params
 from wdm_core.encoder import angle_to_counts, counts_to_angle
 from wdm_core.model import pitch_acceleration
@@ -25,7 +26,7 @@ from wdm_core.sim_config import build_plant, plant_sim_config
 
 def configs(experiment: str) -> Tuple[dict, dict]:
     """(plant_sim values, adaptive_controller values) of an experiment, as the batch runner reads them."""
-    files = batch.experiment_files(experiment)
+    files = experiment_files(experiment)
     return batch.merged_params(files, 'plant_sim'), batch.merged_params(files, 'adaptive_controller')
 
 

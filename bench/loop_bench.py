@@ -26,7 +26,7 @@ from typing import Dict, List
 
 import numpy as np
 
-from common import (CTL_CFG, EXPERIMENT, PERIOD, PLANT_CFG, cpu_seconds, exe, log, machine_load, pcts,
+from common import (CTL_CFG, EXP_CFG, EXPERIMENT, PERIOD, PLANT_CFG, cpu_seconds, exe, log, machine_load, pcts,
                     proc_stat_cpu, start, stop)
 from timing_baselines import period_error_stats
 
@@ -62,7 +62,7 @@ def rig_run(mode: str, n_periods: int, work: Path) -> Dict:
     """One rig run in ``mode`` over ``n_periods`` anchor periods; returns its statistics."""
     m = MODES[mode]
     work.mkdir(parents=True, exist_ok=True)
-    exp = CTL_CFG / f'{EXPERIMENT}.yaml'
+    exp = EXP_CFG / f'{EXPERIMENT}.yaml'
     window_s = n_periods * PERIOD
     probe = start([sys.executable, BENCH / 'probe.py', '--duration', f'{WARMUP_S + window_s + 3.0:.1f}',
                    '--out', work / 'probe.npz'], work / 'probe.log')

@@ -18,7 +18,7 @@ from pathlib import Path
 BENCH = Path(__file__).resolve().parent
 sys.path.insert(0, str(BENCH))
 
-from common import CTL_CFG, EXPERIMENT, PLANT_CFG, exe, log, machine, start, stop  # noqa: E402
+from common import CTL_CFG, EXP_CFG, EXPERIMENT, PLANT_CFG, exe, log, machine, start, stop  # noqa: E402
 
 TARGET_MB = 1.0
 
@@ -35,7 +35,7 @@ def rss_kb(pid: int) -> int:
 def run_one(rate_hz: float, duration_s: float, warmup_s: float, sample_s: float, work: Path) -> dict:
     """One closed-loop run at plant publish rate ``rate_hz`` (Hz); RSS in MB (MiB: kB / 1024)."""
     work.mkdir(parents=True, exist_ok=True)
-    exp = CTL_CFG / f'{EXPERIMENT}.yaml'
+    exp = EXP_CFG / f'{EXPERIMENT}.yaml'
     ctl = start([exe('wdm_controller', 'adaptive_controller'), '--ros-args',
                  '--params-file', CTL_CFG / 'adaptive_controller.yaml', '--params-file', exp,
                  '-p', 'trigger:=timer', '-p', 'use_sim_time:=false'], work / 'controller.log')

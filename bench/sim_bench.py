@@ -18,7 +18,7 @@ from typing import Dict
 import numpy as np
 
 import ivp_baseline as ib
-from common import CTL_CFG, EXPERIMENT, PLANT_CFG, cpu_seconds, exe, log, pcts, start, stop
+from common import CTL_CFG, EXP_CFG, EXPERIMENT, PLANT_CFG, cpu_seconds, exe, log, pcts, start, stop
 from wdm_core.control import settings_from_params
 from wdm_core.sim_config import build_plant, plant_sim_config
 
@@ -46,7 +46,7 @@ def lockstep_wall(duration: float, work: Path) -> tuple:
     """(wall s, CPU s of plant + controller) of a lockstep closed loop of ``duration`` simulated seconds,
     from the plant's start to its exit."""
     work.mkdir(parents=True, exist_ok=True)
-    exp = CTL_CFG / f'{EXPERIMENT}.yaml'
+    exp = EXP_CFG / f'{EXPERIMENT}.yaml'
     ctl = start([exe('wdm_controller', 'adaptive_controller'), '--ros-args', '--params-file',
                  CTL_CFG / 'adaptive_controller.yaml', '--params-file', exp], work / 'controller.log')
     try:

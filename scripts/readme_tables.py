@@ -27,7 +27,7 @@ NODES = {
     'plant_sim': ('wdm_plant_sim.plant_sim', 'SPECS'),
     'adaptive_controller': ('wdm_controller.params', 'SPECS'),
     'hw_bridge': ('wdm_hw_bridge.config', 'PARAMS'),
-    'excitation': ('wdm_bags.excitation_node', 'SPECS'),
+    'excitation': ('wdm_experiments.excitation_node', 'SPECS'),
     'foxglove_bridge': ('wdm_foxglove.bridge', 'SPECS'),
 }
 

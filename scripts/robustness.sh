@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The full robustness matrix (issue 11; wdm_core/robustness.py), timed:
+# The full robustness matrix (issue 11; wdm_experiments/robustness.py), timed:
 #
 #   scripts/robustness.sh [--repeats N] [--out DIR] [more wdm_batch --robustness options]
 #
@@ -28,7 +28,7 @@ mkdir -p "$OUT"
 WALLS=()
 for i in $(seq "$REPEATS"); do
     echo "[robustness] repeat $i/$REPEATS, load: $(uptime)"
-    python3 -m wdm_core.batch --robustness --laws gradient,prediction_error+comp --out "$OUT" \
+    python3 -m wdm_experiments.batch_cli --robustness --laws gradient,prediction_error+comp --out "$OUT" \
         ${ARGS[@]+"${ARGS[@]}"} > "$OUT/run_$i.txt"
     line=$(grep '^robustness matrix:' "$OUT/run_$i.txt")
     echo "[robustness] $line"

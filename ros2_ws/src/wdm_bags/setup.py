@@ -25,9 +25,9 @@ setup(
             'play = wdm_bags.play:main',
             'recover = wdm_bags.recover:main',
             'compare = wdm_bags.compare:main',
-            'validate_model = wdm_bags.validate_model:main',
+            'validate_model = wdm_bags.moved:validate_model',   # moved to wdm_experiments
             'whatif = wdm_bags.whatif:main',
-            'excitation = wdm_bags.excitation_node:main',
+            'excitation = wdm_bags.moved:excitation',   # moved to wdm_experiments
         ],
     },
 )

@@ -23,10 +23,4 @@ setup(
                 'encoder, plant stepping, and the adaptive controller math (no rclpy).',
     license='Apache-2.0',
     tests_require=['pytest'],
-    entry_points={
-        'console_scripts': [
-            # batch.py is the controller developer's module (headless batch runner).
-            'wdm_batch = wdm_core.batch:main',
-        ],
-    },
 )

@@ -74,7 +74,8 @@ def _flip_middle_chunk(bag: Path):
 
 
 def _tool(name, *args, env=None):
-    return subprocess.run([sys.executable, '-m', f'wdm_bags.{name}', *map(str, args)],
+    module = name if '.' in name else f'wdm_bags.{name}'
+    return subprocess.run([sys.executable, '-m', module, *map(str, args)],
                           capture_output=True, text=True, timeout=120, env=env)
 
 
@@ -103,7 +104,7 @@ def test_flipped_chunk_is_refused_by_every_reader(flipped, tmp_path):
                           'damaged chunk')
     _assert_clean_refusal(_tool('compare', bag, '--out', tmp_path / 'r', '--no-plots'), 1,
                           f'at byte {chunk.offset}')
-    _assert_clean_refusal(_tool('validate_model', bag), 2, f'at byte {chunk.offset}')
+    _assert_clean_refusal(_tool('wdm_experiments.validate_model', bag), 2, f'at byte {chunk.offset}')
     _assert_clean_refusal(_tool('whatif', bag, '--params-file', bag / 'metadata.yaml'), 2,
                           f'at byte {chunk.offset}')
 

@@ -1,4 +1,4 @@
-"""validate_model, the excitation node (through the lockstep simulator) and whatif."""
+"""validate_model and the excitation node (wdm_experiments; through the lockstep simulator) on bags, and whatif."""
 
 import math
 import re
@@ -31,7 +31,7 @@ def _fig4_bag(path: Path, duration: float) -> Path:
     from wdm_core.plant import Plant
     from wdm_core.servo import ServoParams
 
-    from wdm_bags.excitation_signal import Excitation
+    from wdm_experiments.excitation_signal import Excitation
     from wdm_bags.synthetic import SyntheticBag
     ex = Excitation(math.radians(10.0), tuple(math.radians(a) for a in (4.0, 3.0, 2.0)),
                     (0.2, 0.7, 1.4), (0.0, 1.0, 2.6), duration, 1.0).validate()
@@ -59,7 +59,7 @@ def _parse_validate(stdout: str):
 
 def test_validate_model_recovers_damping_and_offset(tmp_path, exe, ros_env):
     bag = _fig4_bag(tmp_path / 'fig4', 12.0)
-    res = subprocess.run([str(exe('validate_model')), str(bag), '--out', str(tmp_path / 'v')],
+    res = subprocess.run([str(_installed('wdm_experiments', 'validate_model')), str(bag), '--out', str(tmp_path / 'v')],
                          env=ros_env, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     before, after, damping, offset = _parse_validate(res.stdout)
@@ -101,7 +101,7 @@ def test_open_loop_excitation_through_the_lockstep_simulator(tmp_path, exe, ros_
             if m and int(m.group(2)) > 0:
                 wanted.discard(m.group(1))
         assert not wanted, ''.join(err_lines)
-        ex = subprocess.run([str(exe('excitation')), '--ros-args', '--params-file',
+        ex = subprocess.run([str(_installed('wdm_experiments', 'excitation')), '--ros-args', '--params-file',
                              str(ex_cfg), '-p', 'min_subscribers:=2'], env=ros_env,
                             capture_output=True, text=True, timeout=60)
         assert ex.returncode == 0, ex.stderr      # ends by itself after duration_s
@@ -118,7 +118,7 @@ def test_open_loop_excitation_through_the_lockstep_simulator(tmp_path, exe, ros_
     # every command of the 10 s excitation, and every sample it answered, was recorded
     assert counts['/wdm/wing_cmd'] >= int(10.0 * 61.03)
     assert counts['/wdm/encoder'] >= counts['/wdm/wing_cmd']
-    res = subprocess.run([str(exe('validate_model')), str(bag)], env=ros_env,
+    res = subprocess.run([str(_installed('wdm_experiments', 'validate_model')), str(bag)], env=ros_env,
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     before, after, damping, offset = _parse_validate(res.stdout)

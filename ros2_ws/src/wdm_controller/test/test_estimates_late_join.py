@@ -27,6 +27,7 @@ INSTALL = ROOT / 'ros2_ws' / 'install'
 CTL_EXE = INSTALL / 'wdm_controller' / 'lib' / 'wdm_controller' / 'adaptive_controller'
 PLANT_EXE = INSTALL / 'wdm_plant_sim' / 'lib' / 'wdm_plant_sim' / 'plant_sim'
 CFG = ROOT / 'ros2_ws' / 'src' / 'wdm_controller' / 'config'
+EXP_CFG = ROOT / 'ros2_ws' / 'src' / 'wdm_experiments' / 'config'
 PLANT_CFG = ROOT / 'ros2_ws' / 'src' / 'wdm_plant_sim' / 'config' / 'plant_sim.yaml'
 PERIOD = 1.0 / 61.03
 
@@ -89,7 +90,7 @@ class Snippet:
 
 def test_late_joiner_of_an_idle_controller_gets_exactly_the_last_step(tmp_path):
     env = _env()
-    exp = str(CFG / 'delta_adaptive.yaml')
+    exp = str(EXP_CFG / 'delta_adaptive.yaml')
     duration = 1.0
     with open(tmp_path / 'ctl.log', 'w') as log:
         ctl = subprocess.Popen([str(CTL_EXE), '--ros-args', '--params-file', str(CFG / 'adaptive_controller.yaml'),

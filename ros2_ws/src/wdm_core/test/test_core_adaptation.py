@@ -10,6 +10,8 @@ from wdm_core.adaptation import (PredictionErrorLaw, PredictionErrorSettings, fi
 from wdm_core.control import settings_from_params
 from wdm_core.errors import ConfigError
 
+from wdm_experiments.catalog import experiment_files  # the experiments' params files (test input)
+
 T = 1.0 / 61.03
 
 
@@ -118,7 +120,7 @@ def test_parameters_are_validated_with_the_ros_name():
 
 def test_gradient_law_stays_the_default_and_unchanged():
     assert adaptation.PARAM_DEFAULTS['adaptation_law'] == 'gradient'
-    files = batch.experiment_files('delta_adaptive')
+    files = experiment_files('delta_adaptive')
     res = batch.run(batch.merged_params(files, 'plant_sim'), batch.merged_params(files, 'adaptive_controller'),
                     cycles=1, keep_rows=False)
     # the per-cycle numbers of docs/controller.md (paper's law) to 1e-9 deg
@@ -126,7 +128,7 @@ def test_gradient_law_stays_the_default_and_unchanged():
 
 
 def test_prediction_error_law_tracks_better_than_the_paper_law_in_two_cycles():
-    files = batch.experiment_files('delta_adaptive')
+    files = experiment_files('delta_adaptive')
     plant = batch.merged_params(files, 'plant_sim')
     res = batch.run(plant, batch.merged_params(files, 'adaptive_controller', {'adaptation_law': 'prediction_error'}),
                     cycles=2, keep_rows=False)

@@ -7,9 +7,12 @@ import pytest
 
 from wdm_core import batch
 
+from wdm_experiments import batch_cli
+from wdm_experiments.catalog import experiment_files  # the experiments' params files (test input)
+
 
 def _values(name, **ctl):
-    files = batch.experiment_files(name)
+    files = experiment_files(name)
     return batch.merged_params(files, 'plant_sim'), batch.merged_params(files, 'adaptive_controller', ctl)
 
 
@@ -51,10 +54,10 @@ def test_deterministic():
 
 
 def test_cli_writes_results(tmp_path, capsys):
-    assert batch.main(['--experiment', 'delta_adaptive', '--duration', '3', '--out', str(tmp_path)]) == 0
+    assert batch_cli.main(['--experiment', 'delta_adaptive', '--duration', '3', '--out', str(tmp_path)]) == 0
     assert (tmp_path / 'steps.csv').is_file() and (tmp_path / 'summary.json').is_file()
     assert 'steady-state rms' in capsys.readouterr().out
-    assert batch.main(['--experiment', 'nope']) == 2
+    assert batch_cli.main(['--experiment', 'nope']) == 2
 
 
 def test_summarize_recording_matches_the_run_it_recorded(tmp_path):
@@ -63,7 +66,7 @@ def test_summarize_recording_matches_the_run_it_recorded(tmp_path):
     from wdm_core import batch as _batch
     cfg = Path(__file__).resolve().parents[2] / 'wdm_controller' / 'config'
     plant_cfg = Path(__file__).resolve().parents[2] / 'wdm_plant_sim' / 'config' / 'plant_sim.yaml'
-    files = [str(plant_cfg), str(cfg / 'adaptive_controller.yaml'), str(cfg / 'delta_adaptive.yaml')]
+    files = [str(plant_cfg), str(cfg / 'adaptive_controller.yaml'), str(cfg.parents[1] / 'wdm_experiments' / 'config' / 'delta_adaptive.yaml')]
     res = _batch.run(_batch.merged_params(files, 'plant_sim'),
                      _batch.merged_params(files, 'adaptive_controller'), duration=2 * 16.7)
     with open(tmp_path / 'controller_state.csv', 'w', newline='') as fh:

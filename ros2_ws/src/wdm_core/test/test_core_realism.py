@@ -14,6 +14,8 @@ from wdm_core.plant import Plant, Realism
 from wdm_core.servo import ServoParams
 from wdm_core.sim_config import REALISM_DEFAULTS
 
+from wdm_experiments.catalog import experiment_files  # the experiments' params files (test input)
+
 
 def _plant(**realism):
     model = PlantModel(load_plant_params('experiment'), load_test_model('delta_wing'))
@@ -71,7 +73,7 @@ def test_encoder_jitter_has_its_standard_deviation_and_a_resent_sample_is_the_sa
                                      ('turbulence_bandwidth_hz', 0.0), ('encoder_jitter_counts', math.inf),
                                      ('noise_seed', -1), ('noise_seed', 1.5)])
 def test_bad_realism_parameters_are_refused_with_their_name(key, bad):
-    files = batch.experiment_files('delta_adaptive')
+    files = experiment_files('delta_adaptive')
     values = batch.merged_params(files, 'plant_sim', {key: bad})
     from wdm_core.sim_config import plant_sim_config
     with pytest.raises(ConfigError) as err:
@@ -80,7 +82,7 @@ def test_bad_realism_parameters_are_refused_with_their_name(key, bad):
 
 
 def test_batch_reports_rms_against_the_true_angle_with_jitter():
-    files = batch.experiment_files('delta_adaptive')
+    files = experiment_files('delta_adaptive')
     res = batch.run(batch.merged_params(files, 'plant_sim', {'encoder_jitter_counts': 1.0, 'noise_seed': 2}),
                     batch.merged_params(files, 'adaptive_controller'), cycles=1, keep_rows=False)
     c = res.cycles[0]

@@ -1,5 +1,5 @@
 """Adaptation laws beyond the paper's: a prediction-error law (recursive least squares on the filtered
-plant equation), batched over cases with numpy (one case in the controller, many in wdm_core.robustness).
+plant equation), batched over cases with numpy (one case in the controller, many in wdm_experiments.robustness).
 
 The controller's model of the plant (the paper's modified state equation, SI units):
 

@@ -11,7 +11,8 @@ with the same configuration files the ROS nodes read (``plant_sim:`` and ``adapt
 ``ros__parameters`` blocks, layered in order), so a batch run and a lockstep ROS run agree to
 rounding (the integration test checks 1e-6 rad).
 
-CLI (console script ``wdm_batch``)::
+CLI: the console script ``wdm_batch`` of the wdm_experiments package (wdm_experiments.batch_cli),
+which also knows the experiments and where their parameter files are::
 
     wdm_batch --experiment delta_adaptive --cycles 8 [--out DIR] [--set g1=0.008 ...] [--plant-set ...]
     wdm_batch --params base.yaml --params exp.yaml --cycles 4 --sweep g1=0.008,0.08 --sweep adaptation_units=rad,deg
@@ -20,27 +21,16 @@ Angles inside are rad; the summaries print degrees.
 """
 from __future__ import annotations
 
-import argparse
 import csv
-import itertools
-import json
 import math
 import os
 import sys
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Iterable, Optional, Sequence
 
-from wdm_core.control import (AdaptiveController, StepResult, load_params_yaml, save_estimates_yaml,
-                              settings_from_params)
+from wdm_core.control import (AdaptiveController, StepResult, load_params_yaml, settings_from_params)
 from wdm_core.errors import ConfigError
 from wdm_core.sim_config import build_plant, plant_sim_config
-
-#: Experiments of issue 3 (files ``<name>.yaml`` in wdm_controller's config/).
-EXPERIMENTS = ('delta_nonadaptive', 'delta_adaptive', 'delta_high_rate', 'delta_large_high_rate',
-               'f18_no_inertia', 'f18_adaptive',
-               # issue 11: the same maneuvers and test models with the best law and options found (docs/controller.md)
-               'delta_beyond', 'delta_high_rate_beyond', 'delta_large_high_rate_beyond', 'f18_beyond')
 
 
 def steady_state(rms_deg: Sequence[float], t_end: Sequence[float], tol_deg: float = 0.05,
@@ -103,41 +93,6 @@ def merged_params(files: Sequence[str], node: str, overrides: Optional[dict[str,
         values.update(load_params_yaml(path, node))
     values.update(overrides or {})
     return values
-
-
-def config_dirs() -> list[Path]:
-    """Where experiment/params files are looked up: the source tree (WDM_ROOT) and the install shares."""
-    dirs = []
-    root = os.environ.get('WDM_ROOT')
-    if root:
-        dirs += [Path(root) / 'ros2_ws/src/wdm_controller/config', Path(root) / 'ros2_ws/src/wdm_plant_sim/config']
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        if (parent / 'wdm_controller/config').is_dir():
-            dirs += [parent / 'wdm_controller/config', parent / 'wdm_plant_sim/config']
-            break
-    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
-        if prefix:
-            dirs += [Path(prefix) / 'share/wdm_controller/config', Path(prefix) / 'share/wdm_plant_sim/config']
-    return dirs
-
-
-def find_config(name: str) -> str:
-    """Path of a params file: a path as given, else ``<name>.yaml`` in :func:`config_dirs`."""
-    if os.path.isfile(name):
-        return name
-    for d in config_dirs():
-        candidate = d / (name if name.endswith('.yaml') else name + '.yaml')
-        if candidate.is_file():
-            return str(candidate)
-    raise ConfigError('params', f'no params file {name!r} (looked in {[str(d) for d in config_dirs()]})')
-
-
-def experiment_files(name: str) -> list[str]:
-    """The params files of an experiment, in the order the ROS run passes them to both nodes."""
-    if name not in EXPERIMENTS:
-        raise ConfigError('experiment', f'unknown experiment {name!r}; choose one of {list(EXPERIMENTS)}')
-    return [find_config('plant_sim'), find_config('adaptive_controller'), find_config(name)]
 
 
 def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duration: Optional[float] = None,
@@ -327,77 +282,6 @@ def format_markdown(name: str, result: BatchResult) -> str:
     return '\n'.join(lines)
 
 
-def _parse_sets(items: Sequence[str]) -> dict[str, Any]:
-    import yaml
-    out: dict[str, Any] = {}
-    for item in items:
-        if '=' not in item:
-            raise ConfigError('set', f'expected key=value, got {item!r}')
-        key, value = item.split('=', 1)
-        out[key.strip()] = yaml.safe_load(value)
-    return out
-
-
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    """CLI entry point (console script ``wdm_batch``); returns the exit code (2 = bad configuration)."""
-    ap = argparse.ArgumentParser(prog='wdm_batch', description=__doc__.split('\n\n')[0])
-    ap.add_argument('--experiment', help=f'one of {", ".join(EXPERIMENTS)} (its params files)')
-    ap.add_argument('--params', action='append', default=[], help='ROS params file (repeatable, later wins)')
-    ap.add_argument('--cycles', type=float, default=None, help='maneuver cycles to run (default 8)')
-    ap.add_argument('--duration', type=float, default=None, help='seconds to run (instead of --cycles)')
-    ap.add_argument('--set', action='append', default=[], help='controller parameter override key=value')
-    ap.add_argument('--plant-set', action='append', default=[], help='plant parameter override key=value')
-    ap.add_argument('--sweep', action='append', default=[], help='controller key=v1,v2,... or key=v1;v2 for list values (grid over all)')
-    ap.add_argument('--warm', help='estimates YAML to start from (sets estimates_file)')
-    ap.add_argument('--out', help='directory for steps.csv, summary.json, estimates.yaml')
-    ap.add_argument('--summarize', metavar='DIR', help='only summarize a recorded run (state_recorder CSVs)')
-    ap.add_argument('--markdown', action='store_true', help='print the per-cycle table as Markdown')
-    from wdm_core import robustness
-    robustness.add_arguments(ap)
-    args = ap.parse_args(argv)
-    try:
-        if args.robustness:
-            return robustness.main_matrix(args, _parse_sets(args.set))
-        if args.summarize:
-            rec = summarize_recording(args.summarize)
-            print((format_markdown if args.markdown else format_summary)(args.summarize, rec))
-            with open(os.path.join(args.summarize, 'summary.json'), 'w', encoding='utf-8') as fh:
-                json.dump(summary_dict(rec), fh, indent=1)
-            return 0
-        files = experiment_files(args.experiment) if args.experiment else []
-        files += [find_config(p) for p in args.params]
-        if not files:
-            raise ConfigError('experiment', 'give --experiment NAME or --params FILE')
-        plant_values = merged_params(files, 'plant_sim', _parse_sets(args.plant_set))
-        ctl_values = merged_params(files, 'adaptive_controller', _parse_sets(args.set))
-        if args.warm:
-            ctl_values['estimates_file'] = args.warm
-        cycles = args.cycles if args.cycles is not None or args.duration is not None else 8.0
-        grid = []
-        for item in args.sweep:
-            if '=' not in item:
-                raise ConfigError('sweep', f'expected key=v1,v2,..., got {item!r}')
-            key, values = item.split('=', 1)
-            sep = ';' if ';' in values else ','
-            grid.append([(key, _parse_sets([f'{key}={v}'])[key]) for v in values.split(sep)])
-        name = args.experiment or ' + '.join(args.params)
-        for combo in itertools.product(*grid) if grid else [()]:
-            values = {**ctl_values, **dict(combo)}
-            result = run(plant_values, values, duration=args.duration, cycles=cycles, keep_rows=bool(args.out))
-            label = name + (' [' + ', '.join(f'{k}={v}' for k, v in combo) + ']' if combo else '')
-            print((format_markdown if args.markdown else format_summary)(label, result), flush=True)
-            if args.out and not grid:
-                os.makedirs(args.out, exist_ok=True)
-                write_csv(os.path.join(args.out, 'steps.csv'), result.rows)
-                with open(os.path.join(args.out, 'summary.json'), 'w', encoding='utf-8') as fh:
-                    json.dump({'name': name, 'files': files, **summary_dict(result)}, fh, indent=1)
-                save_estimates_yaml(os.path.join(args.out, 'estimates.yaml'), result.estimates)
-                print(f'wrote {args.out}/steps.csv, summary.json, estimates.yaml')
-    except ConfigError as exc:
-        print(f'wdm_batch: {exc}', file=sys.stderr)
-        return 2
-    return 0
-
-
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit('wdm_core.batch is the batch math; its command line moved to the wdm_experiments package: '
+             'run `wdm_batch ...` or `python -m wdm_experiments.batch_cli ...` (same options)')

@@ -5,7 +5,7 @@ floats and arrays so that numba can compile it: the same formulas, operation for
 model.pitch_acceleration, servo.Servo.stages, plant.Plant.advance, estimator.Estimator.update,
 trajectory.Trajectory.evaluate, control.control_law and the update laws (control.AdaptiveController._update,
 adaptation.PredictionErrorLaw.step).  Without numba the same code runs as plain Python (about as fast as
-batch.run); the test test_core_robustness.py checks it against batch.run for each law.
+batch.run); the test wdm_experiments/test/test_robustness.py checks it against batch.run for each law.
 Parameters arrive packed in float arrays (index names below); units SI (rad, rad/s, N m, kg m^2, s).
 """
 from __future__ import annotations

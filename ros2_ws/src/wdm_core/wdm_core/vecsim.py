@@ -4,7 +4,7 @@ A case is a plant (validated plant_sim configuration, its model possibly replace
 controller's settings and a law (the controller's adaptation laws, or ``oracle``: it cancels the true plant,
 simulation only).  ``simulate`` runs every case through ``vec_kernel.run_case``, the batch runner's loop
 (plant.Plant + control.AdaptiveController) on flat floats, compiled with numba when installed; the test
-``test_core_robustness.py`` checks a case of each law against ``batch.run`` to 1e-9 rad at every step.
+``wdm_experiments/test/test_robustness.py`` checks a case of each law against ``batch.run`` to 1e-9 rad at every step.
 Units: SI inside (rad, rad/s, N m, kg m^2, s); the statistics are returned in degrees.
 """
 from __future__ import annotations

@@ -1,5 +1,5 @@
-# Open-loop excitation for the model validation (wdm_bags excitation).
-#   scripts/run_node.sh wdm_bags excitation --ros-args --params-file <this file>
+# Open-loop excitation for the model validation (wdm_experiments excitation).
+#   scripts/run_node.sh wdm_experiments excitation --ros-args --params-file <this file>
 # phi(t) = offset + sum amplitude_i sin(2 pi f_i t + phase_i), faded in/out over ramp_s.
 # With the plant simulator in lockstep set trigger: sample.
 excitation:

@@ -1,5 +1,5 @@
 # Experiment open_loop_excitation (the paper's model-validation input, Figs. 3-5): a multi-frequency
-# wing-incidence excitation (wdm_bags' excitation node) applied open loop to the plant simulator.
+# wing-incidence excitation (wdm_experiments' excitation node) applied open loop to the plant simulator.
 # Plant: Table 1 at 17.1 m/s with the paper's 50 % damping increase (no test model).
 plant_sim:
   ros__parameters:

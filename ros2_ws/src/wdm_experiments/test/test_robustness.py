@@ -5,11 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from wdm_core import batch, robustness, vecsim
+from wdm_core import batch, vecsim
+
+from wdm_experiments import robustness
+from wdm_experiments.catalog import experiment_files
 
 
 def _case(exp, **ctl):
-    files = batch.experiment_files(exp)
+    files = experiment_files(exp)
     pv = batch.merged_params(files, 'plant_sim')
     cv = batch.merged_params(files, 'adaptive_controller', ctl)
     return pv, cv

@@ -1,4 +1,4 @@
-"""`ros2 run wdm_bags excitation`: open-loop multi-frequency phi on /wdm/wing_cmd.
+"""`ros2 run wdm_experiments excitation`: open-loop multi-frequency phi on /wdm/wing_cmd.
 
 trigger 'timer' (hardware, real time): publishes at rate_hz, stamped with the node clock.
 trigger 'sample' (the lockstep simulator): answers every /wdm/encoder sample with the command
@@ -21,7 +21,7 @@ from wdm_ros.run import run_node
 from wdm_ros.time import from_stamp
 from wdm_ros.topics import ENCODER, WING_CMD, rig_qos
 
-from .excitation_signal import Excitation
+from wdm_experiments.excitation_signal import Excitation
 
 SPECS = [
     ParamSpec('offset_deg', 0.0, 'mean wing incidence phi (deg)', -45.0, 45.0),

@@ -36,6 +36,8 @@ from wdm_core import batch, vecsim
 from wdm_core.errors import ConfigError
 from wdm_core.model import PlantModel
 
+from wdm_experiments.catalog import experiment_files
+
 #: Maneuvers: (label, experiment whose configuration is used, test model of the paper set, of the second set).
 MANEUVERS = {
     'baseline': ('delta_adaptive', 'delta_wing', 'delta_wing_b'),
@@ -119,7 +121,7 @@ def build_cases(model_sets: Sequence[str], variants: Sequence[str], maneuvers: S
                 if man not in MANEUVERS:
                     raise ConfigError('maneuvers', f'unknown maneuver {man!r}; choose from {list(MANEUVERS)}')
                 exp, *models = MANEUVERS[man]
-                files = batch.experiment_files(exp)
+                files = experiment_files(exp)
                 spec = dict(VARIANTS[var])
                 corner = spec.pop('corner', None)
                 plant_values = merged(files, 'plant_sim', {**spec, 'test_model': models[MODEL_SETS[ms] - 1]})
@@ -267,7 +269,7 @@ def heat_map(path: str, keys: Sequence[CaseKey], metrics: Sequence[dict[str, Any
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
     """The matrix's options of wdm_batch."""
-    ap.add_argument('--robustness', action='store_true', help='run the robustness matrix (wdm_core.robustness)')
+    ap.add_argument('--robustness', action='store_true', help='run the robustness matrix (wdm_experiments.robustness)')
     ap.add_argument('--model-set', default='both', help='paper, second or both (robustness)')
     ap.add_argument('--laws', default='gradient,prediction_error',
                     help='comma list of gradient, prediction_error, oracle, each optionally +comp (servo-lag '

@@ -1,4 +1,4 @@
-"""`ros2 run wdm_bags validate_model BAG`: Eq. (2) against a recorded open-loop run (Figs. 3-5).
+"""`ros2 run wdm_experiments validate_model BAG`: Eq. (2) against a recorded open-loop run (Figs. 3-5).
 
 Takes phi(t) from /wdm/wing_angle (WingAngle.phi) and the measured Theta(t) from
 /wdm/encoder (EncoderReading.angle), simulates Eq. (2) (``wdm_core.model.f``) with the recorded
@@ -20,8 +20,8 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .bagfile import BagReader
-from .decode import typestore_for
+from wdm_bags.bagfile import BagReader
+from wdm_bags.decode import typestore_for
 
 ENCODER_TYPE = 'wdm_msgs/msg/EncoderReading'
 WING_ANGLE_TYPE = 'wdm_msgs/msg/WingAngle'

@@ -17,7 +17,7 @@ from ws_client import FoxgloveClient
 SRC = Path(__file__).resolve().parents[2]
 PLANT_CFG = SRC / 'wdm_plant_sim' / 'config' / 'plant_sim.yaml'
 CTL_CFG = SRC / 'wdm_controller' / 'config' / 'adaptive_controller.yaml'
-EXP_CFG = SRC / 'wdm_controller' / 'config' / 'delta_adaptive.yaml'
+EXP_CFG = SRC / 'wdm_experiments' / 'config' / 'delta_adaptive.yaml'
 WATCHED = ('/wdm/estimates', '/wdm/controller_state')
 
 

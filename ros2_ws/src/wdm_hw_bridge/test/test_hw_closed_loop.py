@@ -24,7 +24,8 @@ WINDOW = (4.0, PERIOD)  # s of controller time: after the initial hold's transie
 try:
     CONTROLLER = executable('adaptive_controller', 'wdm_controller')
     from wdm_core import batch
-    CONFIGS = batch.experiment_files('delta_adaptive')
+    from wdm_experiments import catalog
+    CONFIGS = catalog.experiment_files('delta_adaptive')
 except Exception as exc:   # noqa: BLE001 - the controller package is someone else's
     CONTROLLER = None
     SKIP_REASON = f'wdm_controller not installed: {exc}'

@@ -45,7 +45,8 @@ LONG = os.environ.get('WDM_FAULTS_LONG') == '1'
 try:
     CONTROLLER = executable('adaptive_controller', 'wdm_controller')
     from wdm_core import batch
-    CONFIGS = batch.experiment_files('delta_adaptive')
+    from wdm_experiments import catalog
+    CONFIGS = catalog.experiment_files('delta_adaptive')
 except Exception:   # noqa: BLE001 - the controller package is someone else's
     CONTROLLER = None
 

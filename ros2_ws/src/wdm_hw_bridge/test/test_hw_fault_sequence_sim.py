@@ -16,6 +16,7 @@ import random
 import pytest
 
 from wdm_core import batch
+from wdm_experiments import catalog
 from wdm_core.control import settings_from_params
 from wdm_core.input_guard import HOLD_NONE, InputGuard, guard_config_from_params
 from wdm_core.resume import PHASE_RUN, FaultResume, resume_config_from_params
@@ -37,7 +38,7 @@ POLL = 0.005           # s, the bridge's poll period (200 Hz)
 
 def simulate(faults, seed=1, overrides=None):
     """Run the loop with ``faults`` injected at FIRST_FAULT_T + k SPACING; return (rows, estimates, events)."""
-    files = batch.experiment_files('delta_adaptive')
+    files = catalog.experiment_files('delta_adaptive')
     values = batch.merged_params(files, 'adaptive_controller', {'trigger': 'timer', **(overrides or {})})
     settings = settings_from_params(values)
     ctl = settings.make_controller()

@@ -41,7 +41,8 @@ try:
     CONTROLLER = executable('adaptive_controller', 'wdm_controller')
     RECORDER = executable('state_recorder', 'wdm_controller')
     from wdm_core import batch
-    CONFIGS = batch.experiment_files('delta_adaptive')
+    from wdm_experiments import catalog
+    CONFIGS = catalog.experiment_files('delta_adaptive')
     from ament_index_python.packages import get_package_share_directory
     RUN_EMULATED = os.path.join(get_package_share_directory('wdm_hw_bridge'), 'scripts', 'run_emulated.sh')
 except Exception as exc:   # noqa: BLE001 - the controller package is someone else's

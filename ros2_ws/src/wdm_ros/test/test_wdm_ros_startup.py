@@ -11,7 +11,7 @@ NODES = [
     ('wdm_plant_sim', 'plant_sim', ('publish_rate', 'publish_rate_hz'), ('theta0', 'theta0_deg')),
     ('wdm_controller', 'adaptive_controller', ('rate_h', 'rate_hz'), ('safe_phi', 'safe_phi_deg')),
     ('wdm_hw_bridge', 'hw_bridge', ('safe_phi', 'safe_phi_deg'), ('comand_timeout_s', 'command_timeout_s')),
-    ('wdm_bags', 'excitation', ('duration', 'duration_s'), ('offset', 'offset_deg')),
+    ('wdm_experiments', 'excitation', ('duration', 'duration_s'), ('offset', 'offset_deg')),
     ('wdm_controller', 'state_recorder', ('outdir', 'out_dir'), ('out_dirr', 'out_dir')),
 ]
 
