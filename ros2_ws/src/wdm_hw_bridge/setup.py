@@ -27,6 +27,7 @@ setup(
             'hw_bridge_ctl = wdm_hw_bridge.ctl:main',
             'emulator = wdm_hw_bridge.emulator.cli:main',
             'hw_bridge_guard = wdm_hw_bridge.guard:main',
+            'run_emulated = wdm_hw_bridge.run_emulated:main',
         ],
     },
 )

@@ -7,15 +7,13 @@ parameter files embedded.  By default the controller runs with trigger=sample an
 use_sim_time=true, so every control step happens at a recorded sample's stamp, whatever the
 replay speed.  Caveat: this is an open-loop replay -- the recorded angle does not respond to
 the new commands; it shows what the controller would command and estimate on that motion.
+The recorder, the controller and the player are started, watched and stopped by wdm_ros.supervisor
+(the replay starts once the recorder has announced on /wdm/ready that it matched the controller's
+outputs); their logs go to ``<output>.logs/`` beside the new bag.
 """
 
 import argparse
-import os
-import re
-import signal
-import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import List, Optional
@@ -25,51 +23,6 @@ from .bagfile import BagReader
 CONTROLLER_OUTPUTS = ['/wdm/wing_cmd', '/wdm/controller_state', '/wdm/estimates']
 RECORD_TOPICS = ['/wdm/encoder', '/wdm/wing_cmd', '/wdm/controller_state', '/wdm/estimates',
                  '/wdm/estimates_array', '/clock']
-
-
-def _executable(pkg: str, exe: str) -> Path:
-    """<prefix>/lib/<pkg>/<exe> from AMENT_PREFIX_PATH (where `ros2 run` looks)."""
-    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
-        path = Path(prefix) / 'lib' / pkg / exe
-        if prefix and path.is_file():
-            return path
-    raise FileNotFoundError(f'no executable {exe!r} of package {pkg!r} in AMENT_PREFIX_PATH '
-                            f'(build it: colcon build --packages-select {pkg})')
-
-
-class MatchWatcher:
-    """Forwards the recorder's stderr and notes its 'record: matched TOPIC (N ...' lines."""
-
-    def __init__(self, proc: subprocess.Popen) -> None:
-        self.matched = set()
-        self.cond = threading.Condition()
-        self.thread = threading.Thread(target=self._read, args=(proc,), daemon=True)
-        self.thread.start()
-
-    def _read(self, proc: subprocess.Popen) -> None:
-        for line in proc.stderr:
-            sys.stderr.write(line)
-            m = re.match(r'record: matched (\S+) \((\d+) publishers\)', line)
-            if m and int(m.group(2)) > 0:
-                with self.cond:
-                    self.matched.add(m.group(1))
-                    self.cond.notify_all()
-
-    def wait(self, topics: List[str], timeout: float) -> bool:
-        with self.cond:
-            return self.cond.wait_for(lambda: set(topics) <= self.matched, timeout=timeout)
-
-
-def _stop(proc: subprocess.Popen, name: str, timeout: float = 15.0) -> int:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            print(f'whatif: {name} did not stop on SIGINT; killing it', file=sys.stderr)
-            proc.kill()
-            proc.wait()
-    return proc.returncode
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -104,11 +57,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         if not Path(path).is_file():
             print(f'whatif: no parameter file {path}', file=sys.stderr)
             return 2
+    from wdm_ros.supervisor import Announced, NodeFailed, Supervisor, exit_on_signals, find_executable
     try:
         pkg, exe = args.controller.split('/')
-        controller_exe = _executable(pkg, exe)
-        record_exe = _executable('wdm_bags', 'record')
-        play_exe = _executable('wdm_bags', 'play')
+        for package, name in ((pkg, exe), ('wdm_bags', 'record'), ('wdm_bags', 'play')):
+            find_executable(package, name)
     except (ValueError, FileNotFoundError) as exc:
         print(f'whatif: {exc}', file=sys.stderr)
         return 2
@@ -133,39 +86,31 @@ def main(argv: Optional[List[str]] = None) -> int:
     for key in ('wdm.git_revision', 'wdm.experiment', 'wdm.test_model'):
         if key in source.custom_data:
             meta += ['--meta', f'whatif.source_{key[4:]}={source.custom_data[key]}']
-    rec_cmd = [str(record_exe), '-o', str(out), *RECORD_TOPICS,
-               '--experiment', args.experiment or 'whatif', *meta]
+    rec_args = ['-o', str(out), *RECORD_TOPICS, '--experiment', args.experiment or 'whatif', *meta]
     for path in args.params_file:
-        rec_cmd += ['--params-file', str(path)]
+        rec_args += ['--params-file', str(path)]
     print(f'whatif: recording to {out}', file=sys.stderr, flush=True)
-    recorder = subprocess.Popen(rec_cmd, stderr=subprocess.PIPE, text=True)
-    watcher = MatchWatcher(recorder)
-    controller = None
+    exit_on_signals()
+    logs = out.parent / f'{out.name}.logs'
     try:
-        controller = subprocess.Popen([str(controller_exe), *ros])
-        # The run starts only once the recorder has matched the controller's outputs.
-        if not watcher.wait(CONTROLLER_OUTPUTS, timeout=30.0):
-            print(f'whatif: the recorder did not see the controller\'s topics '
-                  f'{CONTROLLER_OUTPUTS} within 30 s', file=sys.stderr)
-            return 1
-        if controller.poll() is not None:
-            print(f'whatif: the controller exited with code {controller.returncode} '
-                  f'(see its message above)', file=sys.stderr)
-            return 1
-        play = subprocess.run([str(play_exe), str(args.bag), '--topics', args.encoder_topic,
-                               '--clock', '100', '--rate', str(args.rate),
-                               '--wait-subscribers', '20', '--subscribers', '2',
-                               '--delay', '0.5']
-                              + (['--skip-damaged'] if args.skip_damaged else []))
-        time.sleep(1.0)
-        if play.returncode != 0:
-            print('whatif: the replay failed', file=sys.stderr)
-            return 1
-    finally:
-        rc_c = _stop(controller, 'controller') if controller is not None else 0
-        rc_r = _stop(recorder, 'recorder')
+        with Supervisor(logs) as sup:
+            recorder = sup.start('record', 'wdm_bags', 'record', rec_args, ready=Announced(), timeout=60.0)
+            controller = sup.start('controller', pkg, exe, ros, ready=Announced(), timeout=60.0)
+            # The run starts only once the recorder's subscriptions have matched the controller's outputs
+            # (the recorder's own announcement on /wdm/ready, not its log).
+            sup.wait_ready(recorder, Announced({t: 1 for t in CONTROLLER_OUTPUTS}), timeout=30.0)
+            sup.run('play', 'wdm_bags', 'play',
+                    [str(args.bag), '--topics', args.encoder_topic, '--clock', '100', '--rate', str(args.rate),
+                     '--wait-subscribers', '20', '--subscribers', '2', '--delay', '0.5']
+                    + (['--skip-damaged'] if args.skip_damaged else []), timeout=None)
+            time.sleep(1.0)     # the controller's steps on the last replayed samples
+            rc_c = sup.stop(controller)    # first: it waits until the recorder acknowledged its last messages
+            rc_r = sup.stop(recorder)
+    except NodeFailed as exc:
+        print(f'whatif: {exc}', file=sys.stderr)
+        return 1
     if rc_r != 0:
-        print(f'whatif: the recorder exited with code {rc_r}', file=sys.stderr)
+        print(f'whatif: the recorder exited with code {rc_r} (log {logs / "record.log"})', file=sys.stderr)
         return 1
     print(f'whatif: done; new run in {out} (controller exit code {rc_c}).  Compare with:\n'
           f'  ros2 run wdm_bags compare {args.bag} {out}', file=sys.stderr)
