@@ -22,7 +22,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / 'README.md'
-for _pkg in ('wdm_core', 'wdm_hw_bridge', 'wdm_bags', 'wdm_foxglove'):   # without the ROS environment
+for _pkg in ('wdm_core', 'wdm_hw_bridge', 'wdm_bags', 'wdm_experiments', 'wdm_foxglove'):   # without the ROS environment
     if str(ROOT / 'ros2_ws' / 'src' / _pkg) not in sys.path:
         sys.path.append(str(ROOT / 'ros2_ws' / 'src' / _pkg))
 
@@ -31,7 +31,7 @@ NODES = {
     'plant_sim': ('wdm_core.sim_config', 'SCHEMA'),
     'adaptive_controller': ('wdm_core.control', 'SCHEMA'),
     'hw_bridge': ('wdm_hw_bridge.config', 'SCHEMA'),
-    'excitation': ('wdm_bags.excitation_signal', 'SCHEMA'),
+    'excitation': ('wdm_experiments.excitation_signal', 'SCHEMA'),
     'foxglove_bridge': ('wdm_foxglove.policy', 'SCHEMA'),
 }
 

@@ -486,7 +486,7 @@ def _pe(self: Any) -> adaptation.PredictionErrorSettings:
     """The prediction-error law's settings (period = 1/rate_hz s)."""
     return adaptation.PredictionErrorSettings(
         period=self.period, filter_lambda=self.pe_filter_lambda, forgetting=self.pe_forgetting,
-        trace_max=self.pe_trace_max, p0=self.pe_p0, noise=self.pe_noise, inertia_ratio_min=self.pe_inertia_ratio_min,
+        trace_max=self.pe_trace_max, p0=self.pe_p0, p0_inertia_ratio=self.pe_p0_inertia_ratio, noise=self.pe_noise, inertia_ratio_min=self.pe_inertia_ratio_min,
         inertia_ratio_max=self.pe_inertia_ratio_max, beta_min=self.pe_beta_min, beta_max=self.pe_beta_max,
         rms_time=self.pe_rms_time_s)
 

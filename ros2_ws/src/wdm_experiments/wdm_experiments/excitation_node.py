@@ -1,4 +1,4 @@
-"""`ros2 run wdm_bags excitation`: open-loop multi-frequency phi on /wdm/wing_cmd.
+"""`ros2 run wdm_experiments excitation`: open-loop multi-frequency phi on /wdm/wing_cmd.
 
 trigger 'timer' (hardware, real time): publishes at rate_hz, stamped with the node clock.
 trigger 'sample' (the lockstep simulator): answers every /wdm/encoder sample with the command
@@ -20,14 +20,15 @@ from wdm_ros.run import run_node
 from wdm_ros.time import from_stamp
 from wdm_ros.topics import ENCODER, WING_CMD, rig_qos
 
-from .excitation_signal import SCHEMA, excitation
+from wdm_experiments.excitation_signal import SCHEMA, excitation
+
 
 class ExcitationNode(SchemaParams, Node):
     """Publishes the excitation; completes done_future at the end."""
 
     def __init__(self) -> None:
         super().__init__('excitation')
-        v = self.declare_schema(SCHEMA)   # wdm_bags.excitation_signal: SI fields, validated
+        v = self.declare_schema(SCHEMA)   # wdm_experiments.excitation_signal: SI fields, validated
         self.signal = excitation(v)
         self.done_future = Future()
         self.t_first = None
