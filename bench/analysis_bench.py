@@ -16,10 +16,10 @@ import time
 from pathlib import Path
 from typing import Dict
 
-import numpy as np
-
 import ivp_baseline as ib
+import numpy as np
 from common import EXPERIMENT, exe, log
+
 from wdm_core import batch
 
 

@@ -25,8 +25,21 @@ import sys
 import time
 from pathlib import Path
 
-from common import (CTL_CFG, EXPERIMENT, PLANT_CFG, ROOT, WS, cpu_seconds, exe, log, machine,
-                    pcts, start, stop, write_json)
+from common import (
+    CTL_CFG,
+    EXPERIMENT,
+    PLANT_CFG,
+    ROOT,
+    WS,
+    cpu_seconds,
+    exe,
+    log,
+    machine,
+    pcts,
+    start,
+    stop,
+    write_json,
+)
 
 sys.path.insert(0, str(WS / 'src' / 'wdm_foxglove' / 'test'))
 from ws_client import FoxgloveClient  # noqa: E402
@@ -58,6 +71,7 @@ class DirectHop:
     def __init__(self):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
+
         from wdm_msgs.msg import ControllerState
         from wdm_ros import topics
         rclpy.init()

@@ -23,10 +23,10 @@ import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from wdm_msgs.msg import WingCommand
-from wdm_ros import topics
 
 from wdm_hw_bridge.emulator.harness import child_env, executable, pick_domain_id, start_emulator, stop
+from wdm_msgs.msg import WingCommand
+from wdm_ros import topics
 
 SAFE_US = 1500.0                 # hw_bridge defaults: servo_neutral_us at safe_phi_deg 0
 US_PER_RAD = 636.62

@@ -25,9 +25,20 @@ from pathlib import Path
 from typing import Dict, List
 
 import numpy as np
-
-from common import (CTL_CFG, EXPERIMENT, PERIOD, PLANT_CFG, cpu_seconds, exe, log, machine_load, pcts,
-                    proc_stat_cpu, start, stop)
+from common import (
+    CTL_CFG,
+    EXPERIMENT,
+    PERIOD,
+    PLANT_CFG,
+    cpu_seconds,
+    exe,
+    log,
+    machine_load,
+    pcts,
+    proc_stat_cpu,
+    start,
+    stop,
+)
 from timing_baselines import period_error_stats
 
 BENCH = Path(__file__).resolve().parent

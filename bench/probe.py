@@ -33,6 +33,7 @@ def main(argv=None) -> int:
 
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
     from wdm_msgs.msg import ControllerState, EncoderReading, WingCommand
     from wdm_ros import topics
     from wdm_ros.time import stamp_to_ns

@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import Dict
 
 import numpy as np
-
 from common import PERIOD, WS, exe, log, pcts, start, stop
 from timing_baselines import period_error_stats
 

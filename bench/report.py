@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import re
-import sys
 from pathlib import Path
 from typing import Dict, List
 
@@ -209,7 +208,7 @@ def findings(r: Dict) -> List[str]:
     if ex and th:
         timing = [m for m in ('executor', 'thread', 'thread_rt', 'thread_rt_node') if m in loop]
         best = min(timing, key=lambda m: loop[m]['ctl_p99_over_plain_p99'])
-        out.append(f'**Timing (1).** Controller p99 period error / plain-loop p99 in the same runs: '
+        out.append('**Timing (1).** Controller p99 period error / plain-loop p99 in the same runs: '
                    + ', '.join(f'{MODE_LABEL[m]} {f(loop[m]["ctl_p99_over_plain_p99"], 2)}x '
                                f'({verdict(loop[m]["ctl_p99_over_plain_p99"] <= 1.5)}; p99 {f(loop[m]["ctl_p99_ms"])} ms)'
                                for m in timing) + '; '
@@ -233,7 +232,7 @@ def findings(r: Dict) -> List[str]:
         met = [m for m, s in fresh.items() if s['enc_to_cmd_latency_p99_ms'] <= 2.0]
         best = min(fresh, key=lambda m: fresh[m]['enc_to_cmd_latency_p99_ms'])
         sb = fresh[best]
-        txt = (f'**Freshness (2).** Encoder-to-command latency: ' + '; '.join(parts) + '. ')
+        txt = ('**Freshness (2).** Encoder-to-command latency: ' + '; '.join(parts) + '. ')
         if met:
             txt += f'Target p99 <= 2 ms met by: {", ".join(MODE_LABEL[m] for m in met)}. '
         else:

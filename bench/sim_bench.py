@@ -15,10 +15,10 @@ import time
 from pathlib import Path
 from typing import Dict
 
-import numpy as np
-
 import ivp_baseline as ib
+import numpy as np
 from common import CTL_CFG, EXPERIMENT, PLANT_CFG, cpu_seconds, exe, log, pcts, start, stop
+
 from wdm_core.control import settings_from_params
 from wdm_core.sim_config import build_plant, plant_sim_config
 

@@ -103,8 +103,8 @@ def main(argv=None) -> int:
     cpu = time.process_time() - (marks[0] if marks else cpu0)   # CPU while ticking, after start-up
     wall = ticks[-1] - ticks[0] if marks else time.monotonic() - wall0
     with open(args.out, 'w', encoding='utf-8') as fh:
-        json.dump({'which': args.which, 'fifo': args.fifo if fifo_applied else 0, 'period_s': args.period, 'ticks_s': ticks, 'cpu_s': cpu, 'wall_s': wall,
-                   'wall_t0': time.time() - wall}, fh)
+        json.dump({'which': args.which, 'fifo': args.fifo if fifo_applied else 0, 'period_s': args.period,
+                   'ticks_s': ticks, 'cpu_s': cpu, 'wall_s': wall, 'wall_t0': time.time() - wall}, fh)
     return 0
 
 

@@ -68,7 +68,7 @@ def update(text: str) -> str:
             rf'(<!-- BEGIN params:{node} -->\n).*?(<!-- END params:{node} -->)', re.S)
         if not pattern.search(text):
             raise SystemExit(f'README.md has no markers for node {node!r}')
-        text = pattern.sub(lambda m: m.group(1) + render(node) + '\n' + m.group(2), text)
+        text = pattern.sub(lambda m, node=node: m.group(1) + render(node) + '\n' + m.group(2), text)
     return text
 
 

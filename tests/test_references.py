@@ -45,7 +45,7 @@ def _citations():
 def test_cited_files_exist():
     tracked = set(_tracked())
     missing = []
-    for rel, lineno, cited, line in _citations():
+    for rel, lineno, cited, _line in _citations():
         if cited.startswith(GENERATED) or cited.split('/', 1)[0].isupper():
             continue   # colcon's output, or a placeholder directory (DIR/, OUT/)
         if cited.startswith('../'):

@@ -13,7 +13,6 @@ the total duration error.  Needs `source scripts/env.sh`; uses $ROS_DOMAIN_ID.
 
 import argparse
 import csv
-import os
 import subprocess
 import sys
 import tempfile
@@ -38,9 +37,9 @@ def one_run(hz: float, duration: float, rate: float, tmp: Path) -> bool:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from wdm_msgs.msg import EncoderReading
 
     from wdm_bags.synthetic import SyntheticBag
+    from wdm_msgs.msg import EncoderReading
     bag_dir = tmp / f'play_{hz:g}hz'
     bag = SyntheticBag(bag_dir)
     n = int(duration * hz)

@@ -68,9 +68,10 @@ def py():
 # ------------------------------------------------------------------ the users' readers
 def _plain(value):
     """A message (rosbags dataclass or mcap_ros2 dynamic object) as nested plain values."""
-    import math
-    import numpy as np
     import dataclasses
+    import math
+
+    import numpy as np
     if dataclasses.is_dataclass(value):
         # ROS 2 field names are lower case; UPPER_CASE names are constants, __msgtype__ rosbags'
         return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)
@@ -98,6 +99,7 @@ def check_user_readers(bag: Path) -> dict:
     from mcap_ros2.decoder import DecoderFactory
     from rosbags.highlevel import AnyReader
     from rosbags.rosbag2 import Reader
+
     from wdm_bags.bagfile import parse_qos
     bag = Path(bag)
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']

@@ -2,8 +2,8 @@
 
 Subscribes (reliable, volatile, depth 1000) and announces its side of the match on /wdm/ready
 (wdm_ros.readiness, as the project's nodes do, so the player waits for it exactly), prints
-'ready' once its subscription exists, then one line per message: the message's serialized bytes in hex (raw subscription), and
-exits after COUNT messages or TIMEOUT_S seconds.
+'ready' once its subscription exists, then one line per message: the message's serialized bytes
+in hex (raw subscription), and exits after COUNT messages or TIMEOUT_S seconds.
 """
 
 import importlib

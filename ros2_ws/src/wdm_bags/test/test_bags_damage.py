@@ -37,7 +37,7 @@ def _synthetic(path: Path, close: bool = True, nan_every: int = 0):
     bag = SyntheticBag(path, custom_data={'wdm.experiment': 'damage'})
     bag.writer.flush_period_s = 1e9     # chunks only where flushed below, whatever the load
     k = 0
-    for c in range(N_CHUNKS):
+    for _chunk in range(N_CHUNKS):
         for i in range(PER_CHUNK):
             t = 100.0 + k * 0.01
             theta_d = 0.1 * math.sin(k * 0.05)

@@ -6,7 +6,6 @@ import json
 import math
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +14,7 @@ import yaml
 from mcap.reader import make_reader
 
 from wdm_bags import bagfile as bf
-from wdm_bags.analysis import run_metrics, settling_time, steady_state
+from wdm_bags.analysis import settling_time, steady_state
 
 HERE = Path(__file__).resolve().parent
 PKG_SRC = HERE.parent
@@ -283,12 +282,11 @@ def test_compare_runs_without_ros(tmp_path, py):
     bag = _synthetic_run(tmp_path / 'noros', [1.0, 0.5, 0.5, 0.5])
     env = {k: v for k, v in os.environ.items()
            if not k.startswith(('AMENT', 'COLCON', 'ROS_', 'RMW', 'CMAKE', 'PYTHONPATH'))}
-    code = ('import sys; sys.path.insert(0, %r); from wdm_bags import compare; '
-            'rc = compare.main([%r, "--out", %r, "--no-progress"]); '
+    code = (f'import sys; sys.path.insert(0, {str(PKG_SRC)!r}); from wdm_bags import compare; '
+            f'rc = compare.main([{str(bag)!r}, "--out", {str(tmp_path / "out")!r}, "--no-progress"]); '
             'bad = [m for m in sys.modules '
             'if m.split(".")[0] in ("rclpy", "wdm_msgs", "rosidl_runtime_py")]; '
-            'print("ros modules:", bad); sys.exit(rc or (3 if bad else 0))'
-            % (str(PKG_SRC), str(bag), str(tmp_path / 'out')))
+            'print("ros modules:", bad); sys.exit(rc or (3 if bad else 0))')
     proc = subprocess.run([py, '-c', code], env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert 'ros modules: []' in proc.stdout

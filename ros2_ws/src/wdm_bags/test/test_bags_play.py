@@ -100,6 +100,7 @@ def test_player_timing_and_delivery(tmp_path, exe, ros_env, rclpy_context):
 
 def test_player_rate_offset_selection_remap_and_clock(tmp_path, exe, ros_env, rclpy_context):
     from rosgraph_msgs.msg import Clock
+
     from wdm_msgs.msg import EncoderReading, WingAngle
     bag = _make_bag(tmp_path / 'options')
     listener = Listener(rclpy_context, [('/replayed', EncoderReading),

@@ -4,7 +4,6 @@ import os
 import signal
 import subprocess
 import time
-from pathlib import Path
 
 import pytest
 import yaml
@@ -159,7 +158,7 @@ def test_kill_9_then_recover_loses_at_most_about_a_second(tmp_path, exe, ros_env
     res = subprocess.run([str(exe('recover')), str(bag)], env=ros_env, capture_output=True,
                          text=True, timeout=60)
     assert res.returncode == 0, res.stderr
-    assert f'/wdm/encoder: kept ' in res.stdout
+    assert '/wdm/encoder: kept ' in res.stdout
     reader = bf.BagReader(bag)
     got = list(reader.messages())
     n = len(got)

@@ -26,13 +26,12 @@ def _installed(pkg: str, exe: str) -> Path:
 def _fig4_bag(path: Path, duration: float) -> Path:
     """An open-loop run of wdm_core's plant stepper with the paper's Fig. 4 plant
     (damping_scale 1.5, angle_offset 0.47 deg), written with our own writer."""
+    from wdm_bags.excitation_signal import Excitation
+    from wdm_bags.synthetic import SyntheticBag
     from wdm_core.model import PlantModel
     from wdm_core.params import load_plant_params, load_test_model
     from wdm_core.plant import Plant
     from wdm_core.servo import ServoParams
-
-    from wdm_bags.excitation_signal import Excitation
-    from wdm_bags.synthetic import SyntheticBag
     ex = Excitation(math.radians(10.0), tuple(math.radians(a) for a in (4.0, 3.0, 2.0)),
                     (0.2, 0.7, 1.4), (0.0, 1.0, 2.6), duration, 1.0).validate()
     pm = PlantModel(load_plant_params('table1', damping_scale=1.5,
@@ -41,7 +40,7 @@ def _fig4_bag(path: Path, duration: float) -> Path:
     plant = Plant(pm, ServoParams())
     bag = SyntheticBag(path, {'wdm.experiment': 'open_loop_excitation (wdm_core Plant)'})
     period = 1.0 / 61.03
-    for k in range(int(duration / period)):
+    for _k in range(int(duration / period)):
         s = plant.sample()
         bag.encoder(20.0 + s.t, s.theta_measured, s.counts)
         bag.wing_angle(20.0 + s.t, s.phi_measured)

@@ -28,7 +28,7 @@ from typing import Any, BinaryIO, Callable, Dict, Iterable, Iterator, List, Opti
 import yaml
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Attachment, Channel, Chunk, Message, Metadata, Schema
+from mcap.records import Attachment, Channel, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
 
 from . import yamlout
@@ -637,7 +637,7 @@ class BagReader:
         times: List[int] = []
         for file_path, sc in zip(self.files, self.scans):
             self._salvage.append((file_path, sc, dict(sc.channels)))
-            for cid, channel in sc.channels.items():
+            for channel in sc.channels.values():
                 if channel.topic not in self.topics:
                     self.topics[channel.topic] = self._topic_from_channel(
                         channel, sc.schemas.get(channel.schema_id),

@@ -4,7 +4,8 @@ trigger 'timer' (hardware, real time): publishes at rate_hz, stamped with the no
 trigger 'sample' (the lockstep simulator): answers every /wdm/encoder sample with the command
 for that sample's stamp (header.stamp copied exactly), as the lockstep protocol requires.
 With ready_wait_for set, the first command waits for the start-up handshake of
-wdm_ros.readiness (lockstep: scripts/experiment.sh sets it).  Ends by itself (exit 0) after duration_s.  Parameters: config/excitation.yaml.
+wdm_ros.readiness (lockstep: scripts/experiment.sh sets it).  Ends by itself (exit 0) after
+duration_s.  Parameters: config/excitation.yaml.
 """
 
 import math

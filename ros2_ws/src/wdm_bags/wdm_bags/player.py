@@ -42,6 +42,7 @@ class ReadyListener:
 
     def __init__(self, node) -> None:
         from rclpy.executors import SingleThreadedExecutor
+
         from wdm_ros.readiness import Announcements
         self.announcements = Announcements(node)
         self.executor = SingleThreadedExecutor(context=node.context)

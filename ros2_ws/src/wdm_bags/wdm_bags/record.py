@@ -22,6 +22,7 @@ from .cliargs import split_ros_args
 from .recorder import RIG_TOPICS, Recorder
 from .runinfo import parse_meta, repo_root, run_config
 
+
 def default_bag_dir(name: Optional[str]) -> Path:
     """bags/<name or UTC timestamp>/ under the repository root ($WDM_BAGS_DIR overrides)."""
     import os
@@ -116,7 +117,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                              start_parameter_services=False)
     rec = Recorder(node, writer, make_selector(args))
     rec.presubscribe()
-    from wdm_ros.readiness import Announcer   # the lockstep start-up handshake (wdm_ros.readiness)
+    from wdm_ros.readiness import Announcer  # the lockstep start-up handshake (wdm_ros.readiness)
     announcer = Announcer(node, lambda: rec.subs)  # noqa: F841 (its timer runs in spin_once)
     executor = SingleThreadedExecutor()
     executor.add_node(node)

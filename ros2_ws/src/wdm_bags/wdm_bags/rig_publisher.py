@@ -17,8 +17,7 @@ from typing import List, Optional
 def main(argv: Optional[List[str]] = None) -> int:
     import rclpy
 
-    from wdm_msgs.msg import (ControllerState, EncoderReading, ParameterEstimates, WingAngle,
-                              WingCommand)
+    from wdm_msgs.msg import ControllerState, EncoderReading, ParameterEstimates, WingAngle, WingCommand
     from wdm_ros.topics import estimates_qos, rig_qos
 
     p = argparse.ArgumentParser(prog='rig_publisher')

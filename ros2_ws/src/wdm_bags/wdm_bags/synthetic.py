@@ -42,10 +42,10 @@ class SyntheticBag:
         return self.channels[topic]
 
     def _header(self, t: float):
-        H = self.store.types['std_msgs/msg/Header']
-        T = self.store.types['builtin_interfaces/msg/Time']
+        header_cls = self.store.types['std_msgs/msg/Header']
+        time_cls = self.store.types['builtin_interfaces/msg/Time']
         ns = int(round(t * 1e9))
-        return H(stamp=T(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id='')
+        return header_cls(stamp=time_cls(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id='')
 
     def _write(self, topic: str, msgtype: str, qos: Dict, t: float, **fields) -> None:
         cls = self.store.types[msgtype]

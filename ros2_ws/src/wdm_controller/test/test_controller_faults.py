@@ -37,6 +37,7 @@ class Rig:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rosgraph_msgs.msg import Clock
+
         from wdm_msgs.msg import ControllerState, EncoderReading, WingCommand
         from wdm_ros import topics
         self.domain = int(os.environ.get('WDM_TEST_DOMAIN_ID') or random.randint(100, 200))
@@ -64,7 +65,8 @@ class Rig:
         self._stop = False
         self.thread = threading.Thread(target=self._feed, daemon=True)
         env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain), PYTHONUNBUFFERED='1')
-        args = ['-p', 'safe_phi_deg:=3.0', '-p', 'trigger:=timer', '-p', 'resume_ramp_s:=0.5'] + (['-p', 'use_sim_time:=true'] if sim_time else [])
+        args = (['-p', 'safe_phi_deg:=3.0', '-p', 'trigger:=timer', '-p', 'resume_ramp_s:=0.5']
+                + (['-p', 'use_sim_time:=true'] if sim_time else []))
         self.log = open(Path(os.environ.get('TMPDIR', '/tmp')) / f'ctl_faults_{os.getpid()}_{sim_time}.log', 'w+')
         self.proc = subprocess.Popen([str(CTL_EXE), '--ros-args', '--params-file', str(CFG), *args], env=env,
                                      stdout=self.log, stderr=subprocess.STDOUT)
@@ -187,10 +189,12 @@ def test_bad_samples_end_in_the_safe_hold_and_control_resumes(rig):
                         ('jump (+40 deg in one period)', None)):
         rejected0 = r.states[-1][1].rejected_samples
         r.inject = (r.theta + 40 * DEG) if value is None else value
-        assert r.until(lambda: r.injected_at is not None and r.states[-1][1].rejected_samples > rejected0, 5.0), name
+        assert r.until(lambda rejected0=rejected0: r.injected_at is not None
+                       and r.states[-1][1].rejected_samples > rejected0, 5.0), name
         t_attack = r.injected_at
         r.injected_at = None
-        assert r.until(lambda: back_in_control(r, t_attack) is not None, 15.0), f'{name}: control did not resume'
+        assert r.until(lambda t_attack=t_attack: back_in_control(r, t_attack) is not None, 15.0), \
+            f'{name}: control did not resume'
         t_back = back_in_control(r, t_attack)
         ms, safe, _, full = outcome(r, t_attack, t_back)
         states = [s for t, s in r.states if t_attack <= t < t_back]

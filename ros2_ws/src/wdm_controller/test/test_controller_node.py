@@ -73,6 +73,7 @@ def _call(node, client, request, timeout=10.0):
 def test_stale_hold_services_and_warm_start(ros_node, tmp_path):
     from std_msgs.msg import Float64MultiArray
     from std_srvs.srv import SetBool, Trigger
+
     from wdm_msgs.msg import EncoderReading, ParameterEstimates, WingCommand
     from wdm_msgs.srv import SaveEstimates
     from wdm_ros import topics

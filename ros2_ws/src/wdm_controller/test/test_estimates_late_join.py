@@ -123,6 +123,7 @@ def test_late_joiner_of_a_live_controller_gets_the_newest_and_live_subscribers_e
     import rclpy.executors
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
+
     from wdm_msgs.msg import ParameterEstimates
     from wdm_ros import topics
 

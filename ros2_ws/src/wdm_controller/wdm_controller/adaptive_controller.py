@@ -13,20 +13,27 @@ import math
 import sys
 import time
 
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-from std_srvs.srv import SetBool, Trigger
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from wdm_msgs.msg import ControllerState, EncoderReading, ParameterEstimates, WingCommand
-from wdm_msgs.srv import SaveEstimates
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_srvs.srv import SetBool, Trigger
 
-from wdm_core.control import save_estimates_yaml, settings_from_params, spr_report
-from wdm_core.input_guard import HOLD_NAMES, HOLD_NONE, HOLD_STALE, HOLD_STEP_ERROR, InputGuard, guard_config_from_params
-from wdm_core.resume import FaultResume, resume_config_from_params
 from wdm_controller.deadline_loop import DeadlineLoop, check_timing_mode
 from wdm_controller.params import SPECS
-from wdm_ros import topics
+from wdm_core.control import save_estimates_yaml, settings_from_params, spr_report
 from wdm_core.errors import ConfigError
+from wdm_core.input_guard import (
+    HOLD_NAMES,
+    HOLD_NONE,
+    HOLD_STALE,
+    HOLD_STEP_ERROR,
+    InputGuard,
+    guard_config_from_params,
+)
+from wdm_core.resume import FaultResume, resume_config_from_params
+from wdm_msgs.msg import ControllerState, EncoderReading, ParameterEstimates, WingCommand
+from wdm_msgs.srv import SaveEstimates
+from wdm_ros import topics
 from wdm_ros.params import declare_params
 from wdm_ros.readiness import Announcer, ReadyGate, parse_wait_for, wait_all_acked
 from wdm_ros.run import run_node

@@ -33,7 +33,8 @@ def check_timing_mode(value: str) -> str:
 def check_thread_priority(value: int) -> int:
     """Return ``value`` if it is a valid SCHED_FIFO priority request (0 = off, 1..99), else raise ConfigError."""
     if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 99:
-        raise ConfigError('thread_priority', f'must be an integer 0 (normal scheduling) .. 99 (SCHED_FIFO), got {value!r}')
+        raise ConfigError('thread_priority',
+                          f'must be an integer 0 (normal scheduling) .. 99 (SCHED_FIFO), got {value!r}')
     return value
 
 

@@ -1,7 +1,8 @@
 """Parameter declarations of the adaptive_controller node (defaults from wdm_core.control.PARAM_DEFAULTS)."""
 from wdm_core.adaptation import PARAM_DOCS as ADAPTATION_DOCS
+from wdm_core.control import BETA_LIMIT, INERTIA_RATIO_RANGE
+from wdm_core.control import PARAM_DEFAULTS as D
 from wdm_core.servo_comp import PARAM_DOCS as SERVO_COMP_DOCS
-from wdm_core.control import BETA_LIMIT, INERTIA_RATIO_RANGE, PARAM_DEFAULTS as D
 from wdm_ros.params import ParamSpec
 
 SPECS = [
@@ -11,7 +12,8 @@ SPECS = [
               "'thread' = a dedicated thread sleeping to absolute deadlines that steps and publishes "
               "(as ros2_control's controller manager; docs/benchmarks.md compares both)"),
     ParamSpec('thread_priority', D['thread_priority'], "timing_mode 'thread': SCHED_FIFO priority of the control "
-              "thread, 1..99 (0 = normal scheduling; needs CAP_SYS_NICE or an rtprio limit, else the start-up log says so)", 0, 99),
+              "thread, 1..99 (0 = normal scheduling; needs CAP_SYS_NICE or an rtprio limit, "
+              "else the start-up log says so)", 0, 99),
     ParamSpec('rate_hz', D['rate_hz'], 'Control rate, Hz (the paper: 61.03); also the period T of the '
               'estimator and the Euler updates', 1.0, 2000.0),
     ParamSpec('known_terms', D['known_terms'], "Known-terms parameter file (name in wdm_core/data or a path); "
@@ -40,7 +42,8 @@ SPECS = [
     ParamSpec('adapt', D['adapt'], 'Adaptation enabled at start (service ~/set_adaptation toggles it)',
               read_only=False),
     ParamSpec('beta0', D['beta0'], f'Initial beta estimates, 4 values within +-{BETA_LIMIT:g}, N*m (cold start)'),
-    ParamSpec('inertia_ratio0', D['inertia_ratio0'], 'Initial inertia ratio Lambda = J_bar/J_nom', *INERTIA_RATIO_RANGE),
+    ParamSpec('inertia_ratio0', D['inertia_ratio0'], 'Initial inertia ratio Lambda = J_bar/J_nom',
+              *INERTIA_RATIO_RANGE),
     ParamSpec('projection', D['projection'], 'Parameter projection (beyond the paper): clip Lambda and beta'),
     ParamSpec('inertia_ratio_min', D['inertia_ratio_min'], 'Projection: lower bound of Lambda', 1e-3, 100.0),
     ParamSpec('inertia_ratio_max', D['inertia_ratio_max'], 'Projection: upper bound of Lambda', 1e-3, 100.0),

@@ -2,8 +2,9 @@
 
 Parameter ``out_dir`` (required): writes controller_state.csv, estimates.csv, wing_cmd.csv there, one row
 per message, stamps in ns.  Announces its subscriptions' match state on /wdm/ready (wdm_ros.readiness), so
-that a lockstep controller listing it in ready_wait_for publishes no step before it listens.  Used by scripts/experiment.sh for the per-cycle summary (the bag from
-wdm_bags' record holds everything; these CSVs are a plain-text companion).
+that a lockstep controller listing it in ready_wait_for publishes no step before it listens.  Used by
+scripts/experiment.sh for the per-cycle summary (the bag from wdm_bags' record holds everything; these
+CSVs are a plain-text companion).
 """
 import csv
 import os
@@ -11,9 +12,9 @@ import sys
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from wdm_msgs.msg import ControllerState, ParameterEstimates, WingCommand
 
 from wdm_core.errors import ConfigError
+from wdm_msgs.msg import ControllerState, ParameterEstimates, WingCommand
 from wdm_ros import topics
 from wdm_ros.params import ParamSpec, declare_params
 from wdm_ros.readiness import Announcer

@@ -5,8 +5,14 @@ import numpy as np
 import pytest
 
 from wdm_core import adaptation, batch
-from wdm_core.adaptation import (PredictionErrorLaw, PredictionErrorSettings, filter_matrices, forgetting_factor,
-                                 project_box, rls_update)
+from wdm_core.adaptation import (
+    PredictionErrorLaw,
+    PredictionErrorSettings,
+    filter_matrices,
+    forgetting_factor,
+    project_box,
+    rls_update,
+)
 from wdm_core.control import settings_from_params
 from wdm_core.errors import ConfigError
 
@@ -93,7 +99,8 @@ def test_law_identifies_a_simulated_plant_equation_exactly():
         f = np.array([math.cos(theta + 0.5), -theta * math.cos(theta), -omega / 18.4 * math.cos(theta),
                       theta * abs(theta) * math.cos(theta)])
         known = -3.0 * theta
-        xi = 0.5 * math.sin(1.3 * t) + 0.3 * math.sin(4.1 * t) - 6.0 * (theta - 0.2) - 0.4 * omega - beta_true @ f - known
+        xi = (0.5 * math.sin(1.3 * t) + 0.3 * math.sin(4.1 * t) - 6.0 * (theta - 0.2) - 0.4 * omega
+              - beta_true @ f - known)
         law.step(np.array([theta]), np.array([known]), np.array([xi]), f[None])
         h = T / n_sub
         for _ in range(n_sub):   # xi held; known and F move with the state (fine steps: nearly held)

@@ -60,6 +60,7 @@ def test_cli_writes_results(tmp_path, capsys):
 def test_summarize_recording_matches_the_run_it_recorded(tmp_path):
     """The per-cycle summary of a recording (state_recorder's CSV layout) equals the batch runner's own."""
     import csv as _csv
+
     from wdm_core import batch as _batch
     cfg = Path(__file__).resolve().parents[2] / 'wdm_controller' / 'config'
     plant_cfg = Path(__file__).resolve().parents[2] / 'wdm_plant_sim' / 'config' / 'plant_sim.yaml'

@@ -7,8 +7,17 @@ import numpy as np
 import pytest
 
 from wdm_core import model
-from wdm_core.control import (AdaptiveController, ControllerConfig, basis, control_law, load_estimates_yaml,
-                              require_spr, save_estimates_yaml, settings_from_params, spr_report)
+from wdm_core.control import (
+    AdaptiveController,
+    ControllerConfig,
+    basis,
+    control_law,
+    load_estimates_yaml,
+    require_spr,
+    save_estimates_yaml,
+    settings_from_params,
+    spr_report,
+)
 from wdm_core.errors import ConfigError
 from wdm_core.params import load_plant_params
 from wdm_core.trajectory import Trajectory

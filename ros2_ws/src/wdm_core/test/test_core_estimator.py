@@ -5,8 +5,15 @@ import math
 import pytest
 
 from wdm_core.errors import ConfigError
-from wdm_core.estimator import (DEFAULT_PERIOD, Estimator, acceleration_lag, acceleration_response,
-                                filter_coefficient, velocity_lag, velocity_response)
+from wdm_core.estimator import (
+    DEFAULT_PERIOD,
+    Estimator,
+    acceleration_lag,
+    acceleration_response,
+    filter_coefficient,
+    velocity_lag,
+    velocity_response,
+)
 
 T = DEFAULT_PERIOD
 

@@ -5,9 +5,19 @@ import pytest
 
 from wdm_core.control import ControllerConfig, settings_from_params
 from wdm_core.errors import ConfigError
-from wdm_core.input_guard import (HOLD_FUTURE_STAMP, HOLD_NONE, HOLD_NO_SAMPLE, HOLD_RECOVERING, HOLD_REJECTED,
-                                  HOLD_SOURCE_FAULT, HOLD_STALE, HOLD_STEP_ERROR, GuardConfig, InputGuard,
-                                  guard_config_from_params)
+from wdm_core.input_guard import (
+    HOLD_FUTURE_STAMP,
+    HOLD_NO_SAMPLE,
+    HOLD_NONE,
+    HOLD_RECOVERING,
+    HOLD_REJECTED,
+    HOLD_SOURCE_FAULT,
+    HOLD_STALE,
+    HOLD_STEP_ERROR,
+    GuardConfig,
+    InputGuard,
+    guard_config_from_params,
+)
 from wdm_core.resume import PHASE_HOLD, PHASE_RAMP, PHASE_RUN, FaultResume, ResumeConfig
 
 pytestmark = pytest.mark.faults

@@ -8,8 +8,7 @@ import pytest
 
 from wdm_core import model as m
 from wdm_core.errors import ConfigError
-from wdm_core.params import (PlantParams, load_design_notes, load_plant_params,
-                             load_test_model)
+from wdm_core.params import PlantParams, load_design_notes, load_plant_params, load_test_model
 
 DEG = math.pi / 180.0
 

@@ -80,8 +80,8 @@ def test_matrix_writes_table_json_and_heat_map(tmp_path):
 
 
 def test_corner_scaling_scales_the_five_quantities():
-    from wdm_core.params import load_plant_params, load_test_model
     from wdm_core.model import PlantModel
+    from wdm_core.params import load_plant_params, load_test_model
     m = PlantModel(load_plant_params('experiment'), load_test_model('delta_wing'))
     s = robustness.scaled_model(m, (1.3, 0.7, 0.7, 1.3, 0.7))
     assert s.p.inertia == pytest.approx(1.3 * m.p.inertia) and s.test_model.added_inertia == pytest.approx(1.3 * 0.0015)

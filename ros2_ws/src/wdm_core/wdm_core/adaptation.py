@@ -39,6 +39,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from wdm_core.errors import ConfigError
 
@@ -69,7 +70,8 @@ PARAM_DOCS: dict[str, tuple[str, Any, Any]] = {
                        'docs/controller.md)', None, None),
     'pe_filter_lambda': ('prediction_error: pole of the filter lambda^2/(s+lambda)^2 applied to both sides of '
                          'the plant equation, rad/s', 0.1, 100.0),
-    'pe_forgetting': ('prediction_error: forgetting rate r, 1/s (0 = none); scaled by (1 - tr(P)/pe_trace_max)', 0.0, 10.0),
+    'pe_forgetting': ('prediction_error: forgetting rate r, 1/s (0 = none); scaled by (1 - tr(P)/pe_trace_max)',
+                      0.0, 10.0),
     'pe_trace_max': ('prediction_error: covariance trace bound of the forgetting, (N m)^2 and 1 mixed '
                      '(P0 = pe_p0 I has trace 5 pe_p0)', 1e-6, 1e9),
     'pe_p0': ('prediction_error: initial covariance P0 = pe_p0 I ((N m)^2 for beta, 1 for Lambda)', 1e-9, 1e9),
@@ -99,7 +101,7 @@ class PredictionErrorSettings:
     beta_max: tuple[float, ...] = (10.0, 30.0, 30.0, 60.0)       # N m
     rms_time: float = 5.0              # s
 
-    def validate(self) -> 'PredictionErrorSettings':
+    def validate(self) -> PredictionErrorSettings:
         """Raise ConfigError naming the ROS parameter of the first bad field; return self."""
         for name in ('period', 'filter_lambda', 'trace_max', 'p0', 'noise', 'rms_time'):
             value = getattr(self, name)
@@ -117,7 +119,8 @@ class PredictionErrorSettings:
             if len(value) != N_BETA or not all(math.isfinite(b) for b in value):
                 raise ConfigError(_ros(name), f'must be {N_BETA} finite numbers (N m), got {value!r}')
         if not all(lo < hi for lo, hi in zip(self.beta_min, self.beta_max)):
-            raise ConfigError('pe_beta_min', f'each bound must be below pe_beta_max, got {self.beta_min} / {self.beta_max}')
+            raise ConfigError('pe_beta_min',
+                              f'each bound must be below pe_beta_max, got {self.beta_min} / {self.beta_max}')
         return self
 
     @property
@@ -211,13 +214,15 @@ def rls_update(p: np.ndarray, cov: np.ndarray, phi: np.ndarray, y: np.ndarray, n
 
 def project_box(p: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """Euclidean projection of each row of p (n, m) onto the box lower <= p <= upper (m,)."""
-    return np.minimum(np.maximum(p, lower), upper)
+    out: np.ndarray = np.minimum(np.maximum(p, lower), upper)
+    return out
 
 
 def forgetting_factor(cov: np.ndarray, rate: float, period: float, trace_max: float) -> np.ndarray:
     """mu (n,) = 1 - T r (1 - tr(P)/trace_max)_+ : forgetting only while the trace is below its bound."""
     tr = np.einsum('nii->n', cov)
-    return 1.0 - period * rate * np.clip(1.0 - tr / trace_max, 0.0, 1.0)
+    mu: np.ndarray = 1.0 - period * rate * np.clip(1.0 - tr / trace_max, 0.0, 1.0)
+    return mu
 
 
 # ----------------------------------------------------------------------------- the law
@@ -228,8 +233,8 @@ class PredictionErrorLaw:
     Call :meth:`step` once per control step, after the command of that step is known.
     """
 
-    def __init__(self, settings: PredictionErrorSettings, beta0: np.ndarray, ratio0: np.ndarray,
-                 j_nom: np.ndarray | float) -> None:
+    def __init__(self, settings: PredictionErrorSettings, beta0: ArrayLike, ratio0: ArrayLike,
+                 j_nom: ArrayLike) -> None:
         self.s = settings.validate()
         beta0 = np.atleast_2d(np.asarray(beta0, dtype=float))
         self.n = beta0.shape[0]
@@ -243,7 +248,7 @@ class PredictionErrorLaw:
         self.u_prev = np.zeros((self.n, 7))
         self.started = False
 
-    def reset(self, beta: np.ndarray, ratio: np.ndarray) -> None:
+    def reset(self, beta: ArrayLike, ratio: ArrayLike) -> None:
         """Estimates to (beta (n, 4) N m, Lambda (n,)), covariance to P0 (the filter keeps its states)."""
         self.p = project_box(np.column_stack([np.atleast_2d(beta), np.asarray(ratio, dtype=float)]),
                              self.lower, self.upper)

@@ -31,8 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Optional, Sequence
 
-from wdm_core.control import (AdaptiveController, StepResult, load_params_yaml, save_estimates_yaml,
-                              settings_from_params)
+from wdm_core.control import AdaptiveController, StepResult, load_params_yaml, save_estimates_yaml, settings_from_params
 from wdm_core.errors import ConfigError
 from wdm_core.sim_config import build_plant, plant_sim_config
 
@@ -157,7 +156,7 @@ def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duratio
     pcfg = plant_sim_config(plant_values)
     plant = build_plant(pcfg)
     result = BatchResult()
-    acc: dict[int, list[float]] = {}
+    acc: dict[int, list[Any]] = {}   # per cycle: n, sums, max, counts, beta, ratio
     k = 0
     t_start_ns: Optional[int] = None
     while True:
@@ -190,7 +189,7 @@ def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duratio
     return result
 
 
-def _accumulate(acc: dict[int, list], res: StepResult, theta_true: float) -> None:
+def _accumulate(acc: dict[int, list[Any]], res: StepResult, theta_true: float) -> None:
     a = acc.setdefault(res.cycle, [0, 0.0, 0.0, 0.0, 0, 0, (), 1.0])
     a[0] += 1
     a[1] += res.e * res.e
@@ -347,7 +346,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument('--duration', type=float, default=None, help='seconds to run (instead of --cycles)')
     ap.add_argument('--set', action='append', default=[], help='controller parameter override key=value')
     ap.add_argument('--plant-set', action='append', default=[], help='plant parameter override key=value')
-    ap.add_argument('--sweep', action='append', default=[], help='controller key=v1,v2,... or key=v1;v2 for list values (grid over all)')
+    ap.add_argument('--sweep', action='append', default=[],
+                    help='controller key=v1,v2,... or key=v1;v2 for list values (grid over all)')
     ap.add_argument('--warm', help='estimates YAML to start from (sets estimates_file)')
     ap.add_argument('--out', help='directory for steps.csv, summary.json, estimates.yaml')
     ap.add_argument('--summarize', metavar='DIR', help='only summarize a recorded run (state_recorder CSVs)')

@@ -30,9 +30,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any, Optional
+from typing import Any, Optional, Sequence
 
 import numpy as np
+
 from wdm_core import adaptation, model, servo_comp
 from wdm_core.errors import ConfigError
 from wdm_core.estimator import DEFAULT_CUTOFF_HZ, DEFAULT_PERIOD, Estimator
@@ -74,7 +75,8 @@ def spr_report(kp: float, kd: float, ke: float) -> SprReport:
     for name, value in values.items():
         if not math.isfinite(value) or value <= 0.0:
             return SprReport(kp, kd, ke, False, False, math.nan,
-                             f'{name} = {value!r} must be > 0 (s^2 + kd s + kp Hurwitz, zero -ke in the left half plane)')
+                             f'{name} = {value!r} must be > 0 '
+                             '(s^2 + kd s + kp Hurwitz, zero -ke in the left half plane)')
     margin = kd - ke
     if margin < 0.0:
         return SprReport(kp, kd, ke, False, False, margin,
@@ -159,7 +161,8 @@ class ControllerConfig:
         if not self.phi_min < self.phi_max:
             raise ConfigError('phi_max', f'must exceed phi_min ({self.phi_min} rad), got {self.phi_max}')
         if len(self.beta0) != N_BETA or not all(math.isfinite(b) and abs(b) <= BETA_LIMIT for b in self.beta0):
-            raise ConfigError('beta0', f'must be {N_BETA} finite numbers (N*m) within +-{BETA_LIMIT:g}, got {self.beta0!r}')
+            raise ConfigError('beta0',
+                              f'must be {N_BETA} finite numbers (N*m) within +-{BETA_LIMIT:g}, got {self.beta0!r}')
         if len(self.gain_weights) != N_BETA or not all(math.isfinite(w) and w > 0 for w in self.gain_weights):
             raise ConfigError('gain_weights', f'must be {N_BETA} positive numbers, got {self.gain_weights!r}')
         if self.inertia_ratio0 <= 0.0:
@@ -214,7 +217,7 @@ class StepResult:
     phi: float              # sent to the servo (saturated)
     saturated: bool
     m_a2: float             # N*m/rad
-    beta: tuple[float, float, float, float]     # after this step's update
+    beta: tuple[float, ...]     # after this step's update (one per basis function)
     inertia_ratio: float
     inertia: float          # kg*m^2
     adapting: bool
@@ -224,7 +227,7 @@ class StepResult:
 
 
 def control_law(theta: float, theta_dot: float, theta_d: float, theta_d_dot: float, theta_d_ddot: float,
-                beta: tuple[float, ...], inertia: float, kp: float, kd: float, known: PlantParams,
+                beta: Sequence[float], inertia: float, kp: float, kd: float, known: PlantParams,
                 pd_form: str = 'inertia_scaled') -> tuple[float, float, tuple[float, float, float, float]]:
     """xi (N*m), M_a2 (N*m/rad) and F for the state (rad, rad/s), reference (rad, rad/s, rad/s^2),
     estimates beta (N*m) and inertia J_bar (kg*m^2), with the known terms ``known`` (Table 2)."""
@@ -267,7 +270,10 @@ class AdaptiveController:
             self.servo_model = servo_comp.ServoModel([config.comp_servo_time_constant], [config.comp_servo_rate],
                                                      [config.phi_min], [config.phi_max], config.period)
         self._last_t = math.nan
+        self.start_note = ''   # how the estimates started (ControllerSettings.make_controller)
         if config.adaptation_law == 'prediction_error':
+            if config.pe is None:
+                raise ConfigError('adaptation_law', "'prediction_error' needs its pe_* settings (ControllerConfig.pe)")
             self.law = adaptation.PredictionErrorLaw(config.pe, [self.beta], [self.inertia_ratio], self.j_nom)
             self._sync_from_law()
 
@@ -284,6 +290,7 @@ class AdaptiveController:
             self._sync_from_law()
 
     def _sync_from_law(self) -> None:
+        assert self.law is not None   # called only with a law from wdm_core.adaptation
         self.beta = [float(b) for b in self.law.beta[0]]
         self.inertia_ratio = float(self.law.inertia_ratio[0])
 
@@ -293,7 +300,10 @@ class AdaptiveController:
                 'inertia': float(self.inertia_ratio * self.j_nom), 'j_nom': float(self.j_nom)}
 
     def excitation(self) -> dict[str, float]:
-        """The prediction-error law's prediction_error_rms (N*m), covariance_trace, covariance_min_eig (NaN otherwise)."""
+        """The prediction-error law's prediction_error_rms (N*m), covariance_trace, covariance_min_eig.
+
+        NaN for each when the law is not prediction_error.
+        """
         if self.law is None:
             return {'prediction_error_rms': math.nan, 'covariance_trace': math.nan, 'covariance_min_eig': math.nan}
         rms, trace, min_eig = (float(x[0]) for x in self.law.excitation())
@@ -356,6 +366,7 @@ class AdaptiveController:
     def _law_step(self, t: float, theta: float, theta_dot: float, xi_applied: float,
                   f: tuple[float, ...]) -> bool:
         """Step of a law from wdm_core.adaptation (xi_applied: M_a2 times the clipped phi, N*m); True if it updated."""
+        assert self.law is not None   # called only with a law from wdm_core.adaptation
         if not (t - self._last_t <= 1.5 * self.config.period):
             self.law.restart_filter()     # first step, or a gap in the samples: no stale filter history
         self._last_t = t
@@ -390,7 +401,8 @@ def check_estimates(config: ControllerConfig, beta: list[float], ratio: float, s
         raise ConfigError(source, f'beta must be {N_BETA} finite numbers within +-{BETA_LIMIT:g} N*m '
                           f'(the range of beta0), got {beta}')
     if not (math.isfinite(ratio) and lo <= ratio <= hi):
-        raise ConfigError(source, f'inertia_ratio must be in [{lo:g}, {hi:g}] (the range of inertia_ratio0), got {ratio}')
+        raise ConfigError(source,
+                          f'inertia_ratio must be in [{lo:g}, {hi:g}] (the range of inertia_ratio0), got {ratio}')
     if config.projection and (any(abs(b) > config.beta_bound for b in beta)
                               or not config.inertia_ratio_min <= ratio <= config.inertia_ratio_max):
         raise ConfigError(source, f'with projection on, |beta_i| <= beta_bound ({config.beta_bound:g} N*m) and '
@@ -463,7 +475,7 @@ class ControllerSettings:
     stale_periods: float      # periods after which a sample counts as stale
     estimates_file_required: bool = False   # missing/unreadable estimates_file refuses start-up
 
-    def make_controller(self) -> 'AdaptiveController':
+    def make_controller(self) -> AdaptiveController:
         """A fresh AdaptiveController (known terms loaded, trajectory preset built, warm start applied)."""
         from wdm_core.params import load_plant_params
         try:

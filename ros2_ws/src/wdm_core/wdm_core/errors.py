@@ -14,5 +14,5 @@ class ConfigError(ValueError):
         self.message = message
         super().__init__(f"invalid parameter '{param}': {message}")
 
-    def __reduce__(self):  # keep pickling/copying working with two arguments
+    def __reduce__(self) -> tuple[type, tuple[str, str]]:  # keep pickling/copying working with two arguments
         return (ConfigError, (self.param, self.message))

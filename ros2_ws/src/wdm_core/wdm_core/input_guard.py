@@ -85,7 +85,7 @@ class InputGuard:
         cfg.validate()
         self.cfg = cfg
         self.rejected = 0
-        self.reasons: Counter = Counter()
+        self.reasons: Counter[str] = Counter()
         self.last_reason = ''
         self._prev: Optional[tuple[float, float, float]] = None   # (theta rad, stamp s, receipt s) plausible
 
@@ -105,16 +105,19 @@ class InputGuard:
         elif not math.isfinite(theta):
             reason, detail = HOLD_REJECTED, f'angle not finite ({theta!r})'
         elif not cfg.theta_min <= theta <= cfg.theta_max:
-            reason, detail = HOLD_REJECTED, (f'angle {math.degrees(theta):.4g} deg outside [{math.degrees(cfg.theta_min):g}, '
-                                             f'{math.degrees(cfg.theta_max):g}] deg (theta_min_deg, theta_max_deg)')
+            reason, detail = HOLD_REJECTED, (f'angle {math.degrees(theta):.4g} deg outside '
+                                             f'[{math.degrees(cfg.theta_min):g}, {math.degrees(cfg.theta_max):g}] deg '
+                                             '(theta_min_deg, theta_max_deg)')
         elif not math.isfinite(stamp) or (now is not None and stamp - now > cfg.max_future):
-            reason, detail = HOLD_FUTURE_STAMP, (f'stamp {stamp - now:.3f} s ahead of the clock (max_future_s '
-                                                 f'{cfg.max_future:g})' if math.isfinite(stamp) else 'stamp not finite')
+            reason, detail = HOLD_FUTURE_STAMP, 'stamp not finite'
+            if math.isfinite(stamp) and now is not None:
+                detail = f'stamp {stamp - now:.3f} s ahead of the clock (max_future_s {cfg.max_future:g})'
         elif self._prev is not None:
             p_theta, p_stamp, p_receipt = self._prev
             dt = max(receipt - p_receipt, stamp - p_stamp, cfg.min_dt)
             if abs(theta - p_theta) > cfg.max_rate * dt:
-                reason, detail = HOLD_REJECTED, (f'jump of {math.degrees(theta - p_theta):.4g} deg in {dt * 1e3:.1f} ms '
+                reason, detail = HOLD_REJECTED, (f'jump of {math.degrees(theta - p_theta):.4g} deg '
+                                                 f'in {dt * 1e3:.1f} ms '
                                                  f'(max_theta_rate_deg_s {math.degrees(cfg.max_rate):g})')
         if not fault and math.isfinite(theta) and cfg.theta_min <= theta <= cfg.theta_max and math.isfinite(stamp):
             # the reference of the next jump test: a plausible angle, even one rejected as a jump, so that a

@@ -315,7 +315,7 @@ def equilibrium_phi(theta: float, p: PlantParams, test_model: TestModel = _NO_MO
              for i in range(len(grid) - 1) if vals[i] == 0.0 or vals[i] * vals[i + 1] < 0.0]
     if not roots:
         raise ValueError(f'no wing incidence in +-90 deg holds theta = {math.degrees(theta):.2f} deg')
-    return min(roots, key=lambda r: abs(r - phi0))
+    return float(min(roots, key=lambda r: abs(r - phi0)))
 
 
 def equilibrium_theta(phi: float, p: PlantParams, test_model: TestModel = _NO_MODEL,
@@ -337,7 +337,7 @@ def equilibrium_theta(phi: float, p: PlantParams, test_model: TestModel = _NO_MO
             roots.append(brentq(g, grid[i], grid[i + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps))
     if not roots:
         raise ValueError(f'no stable rest angle for phi = {math.degrees(phi):.2f} deg')
-    return min(roots, key=lambda r: abs(r - theta_guess))
+    return float(min(roots, key=lambda r: abs(r - theta_guess)))
 
 
 def linearize(theta: float, phi: float, p: PlantParams,

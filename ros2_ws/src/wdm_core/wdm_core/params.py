@@ -22,7 +22,7 @@ import math
 import os
 from dataclasses import MISSING, dataclass, fields, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, TypeVar
 
 import yaml
 
@@ -83,7 +83,7 @@ class PlantParams:
         """Air density implied by q_inf and u_inf, rho = 2 q / U^2 (kg/m^3)."""
         return 2.0 * self.q_inf / (self.u_inf * self.u_inf)
 
-    def validate(self) -> 'PlantParams':
+    def validate(self) -> PlantParams:
         """Check every field; raise ConfigError naming the first bad one. Returns self."""
         for f in fields(self):
             value = getattr(self, f.name)
@@ -121,7 +121,7 @@ class PlantParams:
             raise ConfigError('stall_width', 'must be smaller than stall_angle')
         return self
 
-    def with_airspeed(self, u_inf: float, q_inf: float | None = None) -> 'PlantParams':
+    def with_airspeed(self, u_inf: float, q_inf: float | None = None) -> PlantParams:
         """Copy with a new tunnel speed u_inf (m/s); q_inf (Pa) from this set's air density unless given."""
         _finite('u_inf', u_inf)
         if u_inf <= 0.0:
@@ -164,7 +164,7 @@ class TestModel:
     cn_quadratic: float = 0.0
     damping: float = 0.0
 
-    def validate(self) -> 'TestModel':
+    def validate(self) -> TestModel:
         """Check every field; raise ConfigError naming the first bad one. Returns self."""
         if not isinstance(self.name, str) or not self.name:
             raise ConfigError('test_model.name', 'must be a non-empty string')
@@ -254,7 +254,10 @@ def _merge(base: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
     return merged
 
 
-def _build(cls, values: dict[str, Any], param: str):
+_Built = TypeVar('_Built', 'PlantParams', 'TestModel')   # what _build makes
+
+
+def _build(cls: type[_Built], values: dict[str, Any], param: str) -> _Built:
     names = {f.name for f in fields(cls)}
     unknown = sorted(set(values) - names)
     if unknown:

@@ -56,7 +56,7 @@ class Realism:
     encoder_jitter_counts: float = 0.0
     seed: int = 0
 
-    def validate(self) -> 'Realism':
+    def validate(self) -> Realism:
         """Raise ConfigError naming the plant_sim parameter of the first bad field; return self."""
         for name in ('turbulence_rms', 'turbulence_bandwidth_hz', 'encoder_jitter_counts'):
             value = getattr(self, name)

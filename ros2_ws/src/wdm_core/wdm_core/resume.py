@@ -8,9 +8,9 @@
   ends at the next fresh sample: control carries on at once; the estimator restarts (its history
   spans the gap) and adaptation waits for ``resume_samples`` fresh samples (no wind-up on bad rates).
 - Anything else is a *fault*: the estimates go back to their value ``rollback_s`` of control steps
-  before (brief gaps not counted) (undoing what a fault the source detects only after a window, e.g. a frozen encoder after
-  ``frozen_window_s``, fed into them) and the estimator is reset.  Every hold restarts the count of
-  good samples.
+  before (brief gaps not counted) (undoing what a fault the source detects only after a window,
+  e.g. a frozen encoder after ``frozen_window_s``, fed into them) and the estimator is reset.  Every
+  hold restarts the count of good samples.
 - ``step(t, theta, new_sample)`` while holding: a good sample feeds the restarted estimator; after
   ``resume_samples`` consecutive ones (the estimator's history full, its rates settled) the controller
   resumes with a ramp: the reference blends from the angle it holds at onto the running maneuver over
@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from typing import Any, Optional
 
 from wdm_core.errors import ConfigError
-from wdm_core.input_guard import HOLD_NONE, HOLD_NO_SAMPLE, HOLD_RECOVERING, HOLD_STALE, HOLD_STEP_ERROR
+from wdm_core.input_guard import HOLD_NO_SAMPLE, HOLD_NONE, HOLD_RECOVERING, HOLD_STALE, HOLD_STEP_ERROR
 
 PHASE_RUN = 0
 PHASE_HOLD = 1
@@ -81,7 +81,7 @@ class RampedTrajectory:
         self._blend = (t0, t0 + duration, theta_hold) if duration > 0.0 else None
 
     def cycle(self, t: float) -> int:
-        return self.inner.cycle(t)
+        return int(self.inner.cycle(t))
 
     def evaluate(self, t: float) -> tuple[float, float, float]:
         """theta_d (rad), theta_d_dot (rad/s), theta_d_ddot (rad/s^2) at t (s)."""
@@ -136,7 +136,7 @@ class FaultResume:
         self.faults = 0                    # holds that were faults
         self._hold_t0 = math.nan           # controller time the hold began, s
         self.settling = 0                  # after a brief gap: fresh samples still to see before adapting
-        self._history: deque = deque(maxlen=max(1, int(math.ceil(cfg.rollback_s / cfg.period)) + 1))
+        self._history: deque[Any] = deque(maxlen=max(1, int(math.ceil(cfg.rollback_s / cfg.period)) + 1))
 
     # -- operator
     def set_adapting(self, flag: bool) -> None:

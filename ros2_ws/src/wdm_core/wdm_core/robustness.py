@@ -97,11 +97,12 @@ class CaseKey:
 
 
 def build_cases(model_sets: Sequence[str], variants: Sequence[str], maneuvers: Sequence[str],
-                laws: Sequence[str], controller_sets: Optional[dict[str, Any]] = None) -> list[tuple[CaseKey, vecsim.CaseSpec]]:
+                laws: Sequence[str],
+                controller_sets: Optional[dict[str, Any]] = None) -> list[tuple[CaseKey, vecsim.CaseSpec]]:
     """The matrix's cases: the experiment's params files, the variant, the law (ROS parameter overrides
     ``controller_sets`` for every case, e.g. servo_compensation)."""
     out = []
-    memo: dict[tuple, dict[str, Any]] = {}
+    memo: dict[tuple[Any, ...], dict[str, Any]] = {}
 
     def merged(files: list[str], node: str, extra: dict[str, Any]) -> dict[str, Any]:
         key = (tuple(files), node, repr(sorted(extra.items())))
@@ -152,7 +153,10 @@ def _worker(args: tuple[list[vecsim.CaseSpec], float, Optional[float], list[int]
 
 def _concat(parts: Sequence[vecsim.VecResult]) -> vecsim.VecResult:
     r0 = parts[0]
-    cat = lambda attr: np.concatenate([getattr(p, attr) for p in parts])  # noqa: E731
+
+    def cat(attr: str) -> np.ndarray:
+        return np.concatenate([getattr(p, attr) for p in parts])
+
     res = vecsim.VecResult(sum((p.names for p in parts), []), cat('rms_deg'), cat('max_deg'), cat('rms_true_deg'),
                            cat('beta'), cat('inertia_ratio'), cat('finite'), r0.period, max(p.steps for p in parts))
     res.extra['excitation'] = np.concatenate([p.extra['excitation'] for p in parts])
@@ -249,9 +253,9 @@ def heat_map(path: str, keys: Sequence[CaseKey], metrics: Sequence[dict[str, Any
         trans[r, c] = m['transient']
     fig, ax = plt.subplots(figsize=(1.1 * len(cols) + 3, 0.45 * len(rows) + 2))
     finite = grid[np.isfinite(grid)]
-    norm = LogNorm(vmin=max(0.05, float(finite.min()) if finite.size else 0.05),
-                   vmax=max(1.0, float(finite.max()) if finite.size else 1.0))
-    im = ax.imshow(np.where(np.isfinite(grid), grid, norm.vmax), cmap='viridis', norm=norm, aspect='auto')
+    vmax = max(1.0, float(finite.max()) if finite.size else 1.0)
+    norm = LogNorm(vmin=max(0.05, float(finite.min()) if finite.size else 0.05), vmax=vmax)
+    im = ax.imshow(np.where(np.isfinite(grid), grid, vmax), cmap='viridis', norm=norm, aspect='auto')
     for r in range(len(rows)):
         for c in range(len(cols)):
             text = 'DIV' if div[r, c] else f'{grid[r, c]:.2f}' + ('*' if trans[r, c] else '')
@@ -297,7 +301,8 @@ def main_matrix(args: argparse.Namespace, controller_sets: dict[str, Any]) -> in
     n_tr = sum(m['transient'] for m in metrics)
     sim_s = len(keys) * cycles * res.period
     summary = (f'robustness matrix: {len(keys)} cases x {cycles:g} cycles = {sim_s:.0f} s simulated; '
-               f'{n_div} diverged, {n_tr} with a transient above 10 deg; wall {t2 - t0:.1f} s (set-up {t1 - t0:.1f} s, simulation {t2 - t1:.1f} s, '
+               f'{n_div} diverged, {n_tr} with a transient above 10 deg; wall {t2 - t0:.1f} s '
+               f'(set-up {t1 - t0:.1f} s, simulation {t2 - t1:.1f} s, '
                f'{args.processes} processes, {sim_s / max(t2 - t0, 1e-9):.0f}x real time)')
     table = markdown_table(keys, metrics)
     print(table)
@@ -307,8 +312,8 @@ def main_matrix(args: argparse.Namespace, controller_sets: dict[str, Any]) -> in
         with open(os.path.join(args.out, 'robustness.md'), 'w', encoding='utf-8') as fh:
             fh.write(table + '\n\n' + summary + '\n')
         with open(os.path.join(args.out, 'robustness.json'), 'w', encoding='utf-8') as fh:
-            json.dump({'summary': summary, 'wall_s': t2 - t0, 'cases': [{**k.__dict__, **m} for k, m in zip(keys, metrics)]},
-                      fh, indent=1)
+            json.dump({'summary': summary, 'wall_s': t2 - t0,
+                       'cases': [{**k.__dict__, **m} for k, m in zip(keys, metrics)]}, fh, indent=1)
         heat_map(os.path.join(args.out, 'robustness.png'), keys, metrics, summary.split(';')[0])
         print(f'wrote {args.out}/robustness.md, robustness.json, robustness.png')
     return 0

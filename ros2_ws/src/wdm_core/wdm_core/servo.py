@@ -23,7 +23,7 @@ class ServoParams:
     max_angle: float = math.radians(45.0)
     time_constant: float = 0.02
 
-    def validate(self) -> 'ServoParams':
+    def validate(self) -> ServoParams:
         """Raise ConfigError naming the first bad field; return self."""
         for f in fields(self):
             value = getattr(self, f.name)

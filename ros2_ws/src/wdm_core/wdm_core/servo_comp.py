@@ -21,6 +21,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 #: The controller's servo-compensation parameters (ROS names), merged into control.PARAM_DEFAULTS.
 PARAM_DEFAULTS: dict[str, Any] = {
@@ -40,7 +41,7 @@ PARAM_DOCS: dict[str, tuple[str, Any, Any]] = {
 class ServoModel:
     """The controller's model of the servo for n cases: tau (s), rate (rad/s), lo, hi (rad), period T (s)."""
 
-    def __init__(self, tau, rate, lo, hi, period: float) -> None:
+    def __init__(self, tau: ArrayLike, rate: ArrayLike, lo: ArrayLike, hi: ArrayLike, period: float) -> None:
         self.tau = np.asarray(tau, dtype=float)
         self.rate = np.asarray(rate, dtype=float)
         self.lo = np.asarray(lo, dtype=float)
@@ -50,15 +51,16 @@ class ServoModel:
         self.a = self.tau / self.period * (1.0 - self.decay)
         self.phi = np.zeros_like(self.tau)
 
-    def reset(self, phi) -> None:
+    def reset(self, phi: ArrayLike) -> None:
         """The model's servo position (rad)."""
         self.phi = np.array(phi, dtype=float)
 
-    def command(self, phi_des) -> np.ndarray:
+    def command(self, phi_des: ArrayLike) -> np.ndarray:
         """The command u (rad) whose mean position over the next period is phi_des (rad), before the travel clip."""
-        return (np.asarray(phi_des, dtype=float) - self.a * self.phi) / (1.0 - self.a)
+        u: np.ndarray = (np.asarray(phi_des, dtype=float) - self.a * self.phi) / (1.0 - self.a)
+        return u
 
-    def mean_and_end(self, u) -> tuple[np.ndarray, np.ndarray]:
+    def mean_and_end(self, u: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(mean position over the period, position at its end), rad, for the held command u (rad)."""
         target = np.minimum(np.maximum(np.asarray(u, dtype=float), self.lo), self.hi)
         d0 = target - self.phi
@@ -74,7 +76,7 @@ class ServoModel:
                     + target * rest - d1 * self.tau * (1.0 - dec))
         return integral / self.period, end
 
-    def advance(self, u) -> np.ndarray:
+    def advance(self, u: ArrayLike) -> np.ndarray:
         """Hold the command u (rad) for a period: returns the mean position (rad) and moves the model on."""
         mean, end = self.mean_and_end(u)
         self.phi = end

@@ -97,7 +97,7 @@ class Trajectory:
         self.params = params
 
     @classmethod
-    def preset(cls, name: str, **overrides: float) -> 'Trajectory':
+    def preset(cls, name: str, **overrides: float) -> Trajectory:
         """A preset by name ('baseline', 'high_rate', 'large_high_rate'), fields overridable (SI units)."""
         if name not in PRESETS:
             raise ConfigError('trajectory', f"unknown preset {name!r}; choose one of {sorted(PRESETS)}")
@@ -139,7 +139,10 @@ class Trajectory:
                 ddw * g + 2.0 * dw * dg + w * ddg)
 
     def peaks(self, step: float = 1e-3) -> tuple[float, float, float, float]:
-        """(min theta_d (rad), max theta_d (rad), max |theta_d_dot| (rad/s), max |theta_d_ddot| (rad/s^2)) over one maneuver."""
+        """Extremes over one maneuver.
+
+        (min theta_d (rad), max theta_d (rad), max |theta_d_dot| (rad/s), max |theta_d_ddot| (rad/s^2)).
+        """
         lo, hi, rate, acc = math.inf, -math.inf, 0.0, 0.0
         n = int(self.params.period / step) + 1
         for k in range(n):

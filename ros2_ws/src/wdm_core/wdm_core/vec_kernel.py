@@ -11,6 +11,7 @@ Parameters arrive packed in float arrays (index names below); units SI (rad, rad
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -20,10 +21,13 @@ try:   # optional accelerator; the kernel is plain Python either way
 except ImportError:   # pragma: no cover - exercised where numba is absent
     HAVE_NUMBA = False
 
-    def njit(*args, **kwargs):
+    def _plain(*args: Any, **kwargs: Any) -> Any:
+        """numba.njit's stand-in: the decorated function unchanged."""
         if args and callable(args[0]):
             return args[0]
         return lambda f: f
+
+    njit = _plain
 
 # per-case parameter indices (array C of shape (n, NC))
 (PSI, GAMMA, MGC, ARM, QS, U, LS, DS, D2, D1, D0, OFFSET, J, M_ON, M_X, M_QA, M_INC, M_KP, M_KV, M_DAMP, M_MGD,
@@ -37,22 +41,23 @@ LAW_GRADIENT, LAW_PE, LAW_ORACLE = 0.0, 1.0, 2.0
 
 
 @njit(cache=True)
-def _accel(c, th, om, phi, turb):
+def _accel(c: np.ndarray, th: float, om: float, phi: float, turb: float) -> float:
     """model.pitch_acceleration (+ the turbulence torque as plant.Plant._accel)."""
-    acc = _moment(c, th, om, phi) / c[J]
+    acc: float = _moment(c, th, om, phi) / c[J]
     if turb != 0.0:
         acc += turb * (1.0 / c[J])
     return acc
 
 
 @njit(cache=True)
-def _moment(c, th, om, phi):
+def _moment(c: np.ndarray, th: float, om: float, phi: float) -> float:
     """model.total_moment (N m)."""
     b = th + c[PSI]
     ai = c[DS] * math.atan2(c[ARM] * math.cos(b) * om, c[U] + c[ARM] * math.sin(b) * om)
     alpha = ai + th + phi
     be = th + c[PSI] + ai
-    wing = -c[ARM] * (c[QS] * (c[LS] * alpha) * math.cos(be) + c[QS] * ((c[D2] * alpha + c[D1]) * alpha + c[D0]) * math.sin(be))
+    wing = -c[ARM] * (c[QS] * (c[LS] * alpha) * math.cos(be)
+                      + c[QS] * ((c[D2] * alpha + c[D1]) * alpha + c[D0]) * math.sin(be))
     aero = wing - 0.5 * c[ARM] * 0.0
     m_aero = 0.0
     if c[M_ON] != 0.0:
@@ -62,16 +67,18 @@ def _moment(c, th, om, phi):
         cn = c[M_KP] * s * math.cos(am) + c[M_KV] * s * abs(s)
         m_aero = c[M_X] * (c[M_QA] * cn) - c[M_DAMP] * om
     m_grav = c[M_MGD] * math.cos(th + c[M_CG])
-    return c[MGC] * math.cos(th + c[GAMMA]) + aero + (m_aero + m_grav)
+    total: float = c[MGC] * math.cos(th + c[GAMMA]) + aero + (m_aero + m_grav)
+    return total
 
 
 @njit(cache=True)
-def _srate(c, p, target):
-    return min(max((target - p) / c[TAU], -c[RATE]), c[RATE])
+def _srate(c: np.ndarray, p: float, target: float) -> float:
+    rate: float = min(max((target - p) / c[TAU], -c[RATE]), c[RATE])
+    return rate
 
 
 @njit(cache=True)
-def _smooth(x):
+def _smooth(x: float) -> tuple[float, float, float]:
     if x <= 0.0:
         return 0.0, 0.0, 0.0
     if x >= 1.0:
@@ -82,7 +89,7 @@ def _smooth(x):
 
 
 @njit(cache=True)
-def _known_split(k, th, om):
+def _known_split(k: np.ndarray, th: float, om: float) -> tuple[float, float]:
     b = th + k[K_PSI]
     ai = k[K_DS] * math.atan2(k[K_ARM] * math.cos(b) * om, k[K_U] + k[K_ARM] * math.sin(b) * om)
     a0 = th + ai
@@ -95,7 +102,7 @@ def _known_split(k, th, om):
 
 
 @njit(cache=True)
-def _true_split(c, th, om):
+def _true_split(c: np.ndarray, th: float, om: float) -> tuple[float, float]:
     """M_g + M_m + M_a1 (N m) and M_a2 (N m/rad) of the true plant (model.aero_moment_split, no arm term)."""
     b = th + c[PSI]
     ai = c[DS] * math.atan2(c[ARM] * math.cos(b) * om, c[U] + c[ARM] * math.sin(b) * om)
@@ -116,7 +123,9 @@ def _true_split(c, th, om):
 
 
 @njit(cache=True)
-def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, ratio_out, excit, trace):
+def run_case(c: np.ndarray, k: np.ndarray, ad: np.ndarray, bd: np.ndarray, g0: np.ndarray, g1: np.ndarray,
+             lower: np.ndarray, upper: np.ndarray, rms: np.ndarray, rms_true: np.ndarray, mxe: np.ndarray,
+             beta_out: np.ndarray, ratio_out: np.ndarray, excit: np.ndarray, trace: np.ndarray) -> tuple[int, bool]:
     """Run one case; per-cycle sums into rms / rms_true (sums of squares), mxe (max |e|), estimates at the
     cycle ends into beta_out (cycles, 4) and ratio_out; excit = [eps RMS, tr P, 1/tr(P^-1) proxy unused].
     Returns (steps, finite)."""
@@ -387,8 +396,10 @@ def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, r
 
 
 @njit(cache=True)
-def run_cases(cs, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, ratio_out, excit, steps, finite,
-              traces):
+def run_cases(cs: np.ndarray, k: np.ndarray, ad: np.ndarray, bd: np.ndarray, g0: np.ndarray, g1: np.ndarray,
+              lower: np.ndarray, upper: np.ndarray, rms: np.ndarray, rms_true: np.ndarray, mxe: np.ndarray,
+              beta_out: np.ndarray, ratio_out: np.ndarray, excit: np.ndarray, steps: np.ndarray, finite: np.ndarray,
+              traces: np.ndarray) -> None:
     """run_case for every row of cs (outputs indexed by case first; traces (n, steps, 2) or (n, 0, 2))."""
     for i in range(cs.shape[0]):
         st, ok = run_case(cs[i], k, ad, bd, g0, g1, lower, upper, rms[i], rms_true[i], mxe[i], beta_out[i],

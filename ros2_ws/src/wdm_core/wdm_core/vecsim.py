@@ -80,7 +80,7 @@ class VecResult:
 def _case_row(case: CaseSpec, seed: int) -> np.ndarray:
     """The kernel's per-case parameter row (vec_kernel index names)."""
     from wdm_core.plant import Plant
-    K = vec_kernel
+    K = vec_kernel  # noqa: N806 (the kernel's index table, used as a namespace of constants)
     row = np.zeros(K.NC)
     pm, cfg, sv = case.plant.plant_model, case.controller.config, case.plant.servo
     p, tm = pm.p, pm.test_model
@@ -113,7 +113,8 @@ def _case_row(case: CaseSpec, seed: int) -> np.ndarray:
         K.J_NOM: cfg.j_nom if cfg.j_nom > 0.0 else load_plant_params(case.controller.known_terms).inertia,
         K.B0: cfg.beta0[0], K.B1: cfg.beta0[1], K.B2: cfg.beta0[2], K.B3: cfg.beta0[3], K.RATIO0: cfg.inertia_ratio0,
         K.LAW: {'gradient': K.LAW_GRADIENT, 'prediction_error': K.LAW_PE, 'oracle': K.LAW_ORACLE}[case.law],
-        K.COMP: float(case.servo_compensation), K.C_TAU: cfg.comp_servo_time_constant, K.C_RATE: cfg.comp_servo_rate, K.T_TH0: tp.theta0, K.T_A1: tp.a1, K.T_F1: tp.f1, K.T_A2: tp.a2,
+        K.COMP: float(case.servo_compensation), K.C_TAU: cfg.comp_servo_time_constant, K.C_RATE: cfg.comp_servo_rate,
+        K.T_TH0: tp.theta0, K.T_A1: tp.a1, K.T_F1: tp.f1, K.T_A2: tp.a2,
         K.T_F2: tp.f2, K.SEED: float(seed)}
     for i, v in values.items():
         row[i] = v
@@ -130,12 +131,14 @@ def simulate(cases: Sequence[CaseSpec], cycles: float, integration_rate_hz: Opti
     Turbulence and jitter come from numpy's generator seeded per case with seed + its index
     (statistically as in the core Plant, not the same draws).
     """
-    K = vec_kernel
+    K = vec_kernel  # noqa: N806 (the kernel's index table, used as a namespace of constants)
     n = len(cases)
     c0 = cases[0]
     ctl0 = c0.controller
     tp0 = PRESETS[ctl0.trajectory]
     pe0 = ctl0.config.pe
+    if pe0 is None:
+        raise ConfigError('cases', f'case {c0.name!r} has no pe_* settings (ControllerConfig.pe)')
     for c in cases:
         tp = PRESETS[c.controller.trajectory]
         if (c.plant.step_period != c0.plant.step_period or c.controller.known_terms != ctl0.known_terms

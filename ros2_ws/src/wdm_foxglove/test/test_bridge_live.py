@@ -11,7 +11,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from ws_client import FoxgloveClient
 
 SRC = Path(__file__).resolve().parents[2]
@@ -27,6 +26,7 @@ class Direct:
     def __init__(self, ctx):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
+
         from wdm_msgs.msg import ControllerState, ParameterEstimates
         from wdm_ros import topics
         self.node = rclpy.create_node('foxglove_test_direct', context=ctx)
@@ -103,7 +103,8 @@ async def _watch(url, direct, procs):
 
         def tracking():   # (and the test's direct subscriber matched too: it is the reference)
             frames = client.received.get('/wdm/controller_state')
-            return bool(frames) and all(direct.got.values()) and math.isfinite(client.decode('/wdm/controller_state', frames[-1][2]).e)
+            return (bool(frames) and all(direct.got.values())
+                    and math.isfinite(client.decode('/wdm/controller_state', frames[-1][2]).e))
         while not tracking() and time.monotonic() - t0 < 30:
             await client.pump(0.25)
         assert tracking(), ctl.log.read_text()

@@ -17,6 +17,7 @@ def _cdr_string(text: str) -> bytes:
 
 def _wing_cmd_cdr() -> bytes:
     from rclpy.serialization import serialize_message
+
     from wdm_msgs.msg import WingCommand
     return serialize_message(WingCommand(phi=0.7))
 
@@ -28,6 +29,7 @@ class Listener:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from std_msgs.msg import String
+
         from wdm_msgs.msg import WingCommand
         from wdm_ros import topics
         self.node = rclpy.create_node('foxglove_test_listener', context=ctx)

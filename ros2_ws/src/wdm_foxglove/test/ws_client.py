@@ -50,7 +50,7 @@ class FoxgloveClient:
         self.received: Dict[str, List[tuple]] = {}  # topic -> [(recv_ns, log_time_ns, payload)]
 
     @classmethod
-    async def connect(cls, url: str) -> 'FoxgloveClient':
+    async def connect(cls, url: str) -> FoxgloveClient:
         ws = await websockets.connect(url, subprotocols=[SUBPROTOCOL], max_size=None)
         return cls(ws)
 

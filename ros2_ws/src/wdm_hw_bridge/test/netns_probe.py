@@ -14,6 +14,7 @@ import time
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from std_msgs.msg import String
+
 from wdm_msgs.msg import ControllerState, WingCommand
 from wdm_ros import topics
 from wdm_ros.time import stamp_to_ns

@@ -12,11 +12,11 @@ import rclpy
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from rclpy.executors import SingleThreadedExecutor
+
+from wdm_hw_bridge.emulator.harness import child_env, executable, pick_domain_id, read_state, start_emulator, stop
 from wdm_msgs.msg import ControllerState
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
-
-from wdm_hw_bridge.emulator.harness import child_env, executable, pick_domain_id, read_state, start_emulator, stop
 
 PERIOD = 16.7          # s, one maneuver
 WINDOW = (4.0, PERIOD)  # s of controller time: after the initial hold's transient
@@ -137,7 +137,8 @@ def test_closed_loop_through_the_bridge_tracks_the_maneuver(tmp_path):
     err = rms([s.e for s in window])
     ref_err, spread = batch_reference()
     print(f'through the bridge: rms e = {math.degrees(err):.3f} deg over {len(window)} steps; '
-          f'batch (lockstep, no bridge): {math.degrees(ref_err):.3f} deg; theta_d spread {math.degrees(spread):.2f} deg')
+          f'batch (lockstep, no bridge): {math.degrees(ref_err):.3f} deg; '
+          f'theta_d spread {math.degrees(spread):.2f} deg')
     assert spread > math.radians(5.0)                                          # a real maneuver
     assert err < 0.3 * spread, why                                             # it tracks it
     assert err < 1.5 * ref_err + math.radians(0.5), why                        # about as well as without hardware

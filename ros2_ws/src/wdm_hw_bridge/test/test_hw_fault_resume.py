@@ -27,16 +27,24 @@ from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
+
+from wdm_hw_bridge.emulator.harness import (
+    child_env,
+    executable,
+    pick_domain_id,
+    read_state,
+    request_fault,
+    start_emulator,
+    stop,
+)
 from wdm_msgs.msg import ControllerState, ParameterEstimates
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
 
-from wdm_hw_bridge.emulator.harness import (child_env, executable, pick_domain_id, read_state, request_fault,
-                                            start_emulator, stop)
-
 PERIOD = 16.7          # s, one maneuver
 WINDOW_S = 8.0         # s, tracking windows compared
-BETA_BOUND = 1.0       # N*m: any beta, injection -> end of the resume (includes rolling back fault_rollback_s of normal learning)
+# N*m: any beta, injection -> end of the resume (includes rolling back fault_rollback_s of normal learning)
+BETA_BOUND = 1.0
 RMS_RATIO = 1.10       # post-fault RMS at most 10 % above the pre-fault RMS
 FIRST_FAULT_T = 24.7   # s of controller time: mid-maneuver of cycle 1 (tau = 8 s), the arm moving
 SPACING = 18.2         # s between faults (a cycle + 1.5 s: each pre-fault window lies after the last resume)
@@ -223,7 +231,8 @@ def run_sequence(mode, root, faults):
 
 def report(mode, results):
     for r in results:
-        print(f"{mode} {r['fault']}: injected t={r['t_inject']:.2f} s, held after {(r['t_hold'] - r['t_inject']) * 1e3:.0f} ms, "
+        print(f"{mode} {r['fault']}: injected t={r['t_inject']:.2f} s, "
+              f"held after {(r['t_hold'] - r['t_inject']) * 1e3:.0f} ms, "
               f"resumed {(r['t_resume'] - r['t_reset']) * 1e3:.0f} ms after reset_estop; beta moved "
               f"{r['beta_moved']:.4f} N*m (peak {r['beta_peak']:.4f}); rms e pre {math.degrees(r['pre_rms']):.3f} deg "
               f"({r['n_pre']} steps), post {math.degrees(r['post_rms']):.3f} deg ({r['n_post']} steps), "

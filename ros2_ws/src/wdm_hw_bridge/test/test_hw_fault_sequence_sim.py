@@ -28,7 +28,8 @@ pytestmark = pytest.mark.faults
 
 PERIOD = 16.7
 WINDOW_S = 8.0
-BETA_BOUND = 1.0       # N*m: any beta, injection -> end of the resume (includes rolling back fault_rollback_s of normal learning)
+# N*m: any beta, injection -> end of the resume (includes rolling back fault_rollback_s of normal learning)
+BETA_BOUND = 1.0
 RMS_RATIO = 1.10
 FIRST_FAULT_T = 24.7
 SPACING = 18.2
@@ -47,7 +48,8 @@ def simulate(faults, seed=1, overrides=None):
     rig = Rig(RigOptions(plant='experiment', test_model='delta_wing', theta0=math.radians(15.0)))
     cfg = config_from_params({'require_zero': False})
     sup = Supervisor(cfg)
-    enc = EncoderMap(cfg.counts_per_rev, cfg.encoder_direction, rig.counts() - round(math.radians(15.0) * 2048 / (2 * math.pi)))
+    enc = EncoderMap(cfg.counts_per_rev, cfg.encoder_direction,
+                     rig.counts() - round(math.radians(15.0) * 2048 / (2 * math.pi)))
     rng = random.Random(seed)
     sup.start(0.0)
     sup.enable_output(0.0)
@@ -119,7 +121,8 @@ def simulate(faults, seed=1, overrides=None):
                 ev['beta1'] = list(ctl.beta)
         phi_out = sup.update(now)
         if abs(rig.theta) > math.radians(90.0):
-            raise AssertionError(f'the arm was lost: theta {math.degrees(rig.theta):.1f} deg at t = {now:.2f} s, {events}')
+            raise AssertionError(f'the arm was lost: theta {math.degrees(rig.theta):.1f} deg '
+                                 f'at t = {now:.2f} s, {events}')
     return rows, ests, events
 
 
@@ -138,7 +141,8 @@ def test_fault_sequence_estimates_bounded_and_tracking_back(sequence, index):
     ev = events[index]
     assert 't_latched' in ev and 't_reset' in ev and 't_resume' in ev, ev
     moved = max(abs(a - b) for a, b in zip(ev['beta1'], ev['beta0']))
-    peak = max(max(abs(a - b) for a, b in zip(beta, ev['beta0'])) for t, beta in ests if ev['t_inject'] <= t <= ev['t_resume'])
+    peak = max(max(abs(a - b) for a, b in zip(beta, ev['beta0']))
+               for t, beta in ests if ev['t_inject'] <= t <= ev['t_resume'])
     t_r = ev['t_resume']
     post = [e for t, e, _ in rows if t_r <= t < t_r + WINDOW_S]
     pre0 = t_r - PERIOD

@@ -17,12 +17,19 @@ from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
+
+from wdm_hw_bridge.emulator.harness import (
+    child_env,
+    executable,
+    pick_domain_id,
+    read_state,
+    request_fault,
+    start_emulator,
+    stop,
+)
 from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
-
-from wdm_hw_bridge.emulator.harness import (child_env, executable, pick_domain_id, read_state, request_fault,
-                                            start_emulator, stop)
 
 DEG = math.pi / 180.0
 NEUTRAL = 1500.0
@@ -117,8 +124,8 @@ def rig(tmp_path, ros):
              '-p', 'max_pitch_rate_deg_s:=3000.0']       # an emulator stall looks like a jump otherwise
         log = open(tmp_path / 'bridge.log', 'w')
         # 0.5 s stale limit: the Python emulator can stall > 0.1 s when processes start on this machine
-        bridge = subprocess.Popen([executable('hw_bridge'), '--ros-args', *dev, '-p', 'encoder_stale_s:=0.5', '-p', 'link_timeout_s:=1.0',
-                                   '-p', 'board_failsafe_timeout_s:=1.0', *params],
+        bridge = subprocess.Popen([executable('hw_bridge'), '--ros-args', *dev, '-p', 'encoder_stale_s:=0.5',
+                                   '-p', 'link_timeout_s:=1.0', '-p', 'board_failsafe_timeout_s:=1.0', *params],
                                   stdout=log, stderr=subprocess.STDOUT, env=env)
         procs.append(bridge)
         return info, bridge
@@ -241,8 +248,9 @@ def test_require_zero_and_encoder_fault_from_ros(rig):
 def test_sysfs_frozen_encoder_and_sigint_release(rig):
     start, probe = rig
     info, bridge = start('sysfs', emu_args=['--wing'],
-                         params=['-p', 'autostart:=true', '-p', 'require_zero:=false', '-p', 'frozen_phi_range_deg:=8.0',
-                                 '-p', 'safe_hold_s:=0.5', '-p', 'wing_counter_count:=count1'])
+                         params=['-p', 'autostart:=true', '-p', 'require_zero:=false',
+                                 '-p', 'frozen_phi_range_deg:=8.0', '-p', 'safe_hold_s:=0.5',
+                                 '-p', 'wing_counter_count:=count1'])
     assert probe.until(lambda: probe.state() == 'active' and len(probe.enc) > 10, 8.0)
     assert probe.until(lambda: len(probe.wing) > 10, 2.0)                       # /wdm/wing_angle too
     duty_file = os.path.join(info['sysfs_root'], 'class/pwm/pwmchip0/pwm0/duty_cycle')

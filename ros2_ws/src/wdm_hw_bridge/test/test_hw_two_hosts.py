@@ -16,7 +16,6 @@ import csv
 import json
 import math
 import os
-import signal
 import statistics
 import subprocess
 import sys
@@ -44,7 +43,7 @@ try:
     CONFIGS = batch.experiment_files('delta_adaptive')
     from ament_index_python.packages import get_package_share_directory
     RUN_EMULATED = os.path.join(get_package_share_directory('wdm_hw_bridge'), 'scripts', 'run_emulated.sh')
-except Exception as exc:   # noqa: BLE001 - the controller package is someone else's
+except Exception:   # noqa: BLE001 - the controller package is someone else's
     CONTROLLER = None
 
 

@@ -122,7 +122,7 @@ class BridgeConfig:
     frozen_phi_range: float = math.radians(10.0)
     safe_hold_s: float = 0.3
 
-    def validate(self) -> 'BridgeConfig':
+    def validate(self) -> BridgeConfig:
         """Raise ConfigError naming the parameter (as spelled in the YAML) if inconsistent."""
         if self.backend not in ('serial', 'sysfs'):
             raise ConfigError('backend', f"must be 'serial' or 'sysfs', not {self.backend!r}")

@@ -21,6 +21,7 @@ import rclpy
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from std_srvs.srv import Trigger
+
 from wdm_msgs.srv import SetZero
 
 TRANSITIONS = {'configure': Transition.TRANSITION_CONFIGURE, 'activate': Transition.TRANSITION_ACTIVATE,
@@ -29,7 +30,7 @@ SHUTDOWN = {'unconfigured': Transition.TRANSITION_UNCONFIGURED_SHUTDOWN,
             'inactive': Transition.TRANSITION_INACTIVE_SHUTDOWN, 'active': Transition.TRANSITION_ACTIVE_SHUTDOWN}
 
 
-class NoAnswer(RuntimeError):
+class NoAnswerError(RuntimeError):
     pass
 
 
@@ -42,11 +43,11 @@ class Ctl:
     def call(self, srv_type, service: str, request):
         client = self.node.create_client(srv_type, f'/{self.name}/{service}')
         if not client.wait_for_service(timeout_sec=self.timeout):
-            raise NoAnswer(f'service /{self.name}/{service} not available after {self.timeout:g} s')
+            raise NoAnswerError(f'service /{self.name}/{service} not available after {self.timeout:g} s')
         future = client.call_async(request)
         rclpy.spin_until_future_complete(self.node, future, timeout_sec=self.timeout)
         if not future.done():
-            raise NoAnswer(f'/{self.name}/{service} did not answer within {self.timeout:g} s')
+            raise NoAnswerError(f'/{self.name}/{service} did not answer within {self.timeout:g} s')
         return future.result()
 
     def state(self) -> str:
@@ -111,7 +112,8 @@ def run(ctl: Ctl, args) -> int:
     else:   # zero
         ok = ctl.zero(args)
     if cmd in TRANSITIONS or cmd == 'shutdown':
-        print(f'{ctl.name}: {cmd} {"done" if ok else "FAILED"}; state {ctl.state() if cmd != "shutdown" else "finalized"}')
+        state = ctl.state() if cmd != 'shutdown' else 'finalized'
+        print(f'{ctl.name}: {cmd} {"done" if ok else "FAILED"}; state {state}')
     return 0 if ok else 1
 
 
@@ -128,7 +130,7 @@ def main(argv=None) -> None:
     ctl = Ctl(args.node, args.timeout)
     try:
         code = run(ctl, args)
-    except NoAnswer as exc:
+    except NoAnswerError as exc:
         print(f'hw_bridge_ctl: {exc}', file=sys.stderr)
         code = 3
     finally:

@@ -4,6 +4,7 @@ from typing import Sequence, Tuple
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
 from wdm_msgs.msg import EncoderReading, WingAngle
 
 from .bridge import DiagStatus, Reading

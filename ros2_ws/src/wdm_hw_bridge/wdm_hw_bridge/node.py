@@ -13,6 +13,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from std_srvs.srv import Trigger
+
 from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics

@@ -16,11 +16,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
 
 from wdm_core import model
 from wdm_core.encoder import angle_to_counts, count_size
 from wdm_core.sim_config import build_plant, plant_sim_config
+from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
 from wdm_ros.time import from_stamp, stamp_to_ns, to_stamp
 from wdm_ros.topics import CLOCK, ENCODER, WING_ANGLE, WING_CMD, rig_qos
 

@@ -43,8 +43,14 @@ from typing import Callable, Dict, Iterable, List, Mapping, Sequence
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSCompatibility, QoSProfile,
-                       ReliabilityPolicy, qos_check_compatible)
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSCompatibility,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_check_compatible,
+)
 from std_msgs.msg import String
 
 from wdm_ros.topics import READY
@@ -106,8 +112,9 @@ def gate_problems(published: Mapping[str, int], own_publishers: Mapping[str, int
 def wait_all_acked(publishers: Iterable, timeout_s: float = 5.0) -> List[str]:
     """At the end of a run: wait (at most ``timeout_s`` s in all) until every matched reliable
     reader has acknowledged every message of ``publishers``; return the topics still unacknowledged."""
-    from rclpy.duration import Duration
     import time
+
+    from rclpy.duration import Duration
     end = time.monotonic() + timeout_s
     late = []
     for pub in publishers:

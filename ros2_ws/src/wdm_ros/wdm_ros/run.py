@@ -18,10 +18,8 @@ import sys
 from typing import Callable, List, Optional
 
 import rclpy
-from rclpy.exceptions import (InvalidParameterTypeException,
-                              InvalidParameterValueException,
-                              ParameterException)
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions

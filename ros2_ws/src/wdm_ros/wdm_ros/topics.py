@@ -20,8 +20,7 @@ lockstep speed it may skip values, and /wdm/estimates is the complete record.
 /wdm/ready (wdm_ros.readiness) carries the lockstep start-up handshake.
 """
 
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 ENCODER = '/wdm/encoder'
 WING_CMD = '/wdm/wing_cmd'

@@ -31,7 +31,7 @@ GUARD_RETRY_S = 1.0     # a guard that exits at once (e.g. cannot start) is rest
 
 
 def _read(path: str) -> str:
-    with open(path, 'r') as fh:
+    with open(path) as fh:
         return fh.read().strip()
 
 

@@ -39,7 +39,7 @@ def _bridge_params(path: Optional[str]) -> dict:
     if path:
         with open(path) as fh:
             doc = yaml.safe_load(fh) or {}
-        values.update(((doc.get('hw_bridge') or {}).get('ros__parameters') or {}))
+        values.update((doc.get('hw_bridge') or {}).get('ros__parameters') or {})
     return values
 
 
@@ -51,7 +51,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument('--params-file', help="the bridge's YAML (servo mapping, counts_per_rev, device names)")
     ap.add_argument('--plant', default='experiment', help='wdm_core plant parameters (name or YAML)')
     ap.add_argument('--test-model', default='delta_wing', help="'none', 'delta_wing', 'f18' or YAML")
-    ap.add_argument('--theta0-deg', type=float, help='initial pitch angle, at rest with the servo at trim (default: rest at phi = 0)')
+    ap.add_argument('--theta0-deg', type=float,
+                    help='initial pitch angle, at rest with the servo at trim (default: rest at phi = 0)')
     ap.add_argument('--rate-hz', type=float, default=500.0, help='firmware/kernel loop rate')
     ap.add_argument('--duration', type=float, default=0.0, help='stop after this many s (0 = run until killed)')
     ap.add_argument('--count-offset', type=int, default=1000, help='device count at start (the bridge must zero)')

@@ -3,9 +3,9 @@
 import threading
 import time
 
+from ..mapping import ServoMap
 from .faults import Faults
 from .rig import Rig, RigOptions
-from ..mapping import ServoMap
 
 SERVO = ServoMap(1500.0, 636.62, 1000.0, 2000.0)
 
@@ -67,6 +67,7 @@ def faults():
 def executable(name, package='wdm_hw_bridge'):
     """Path of an installed console script: <prefix>/lib/<package>/<name>."""
     import os
+
     from ament_index_python.packages import get_package_prefix
     path = os.path.join(get_package_prefix(package), 'lib', package, name)
     if not os.path.exists(path):
