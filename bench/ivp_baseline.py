@@ -15,6 +15,7 @@ from typing import Dict, Tuple
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from wdm_experiments.catalog import experiment_files
 
 from wdm_core import batch
 from wdm_core.control import settings_from_params
@@ -25,7 +26,7 @@ from wdm_core.sim_config import build_plant, plant_sim_config
 
 def configs(experiment: str) -> Tuple[dict, dict]:
     """(plant_sim values, adaptive_controller values) of an experiment, as the batch runner reads them."""
-    files = batch.experiment_files(experiment)
+    files = experiment_files(experiment)
     return batch.merged_params(files, 'plant_sim'), batch.merged_params(files, 'adaptive_controller')
 
 

@@ -27,6 +27,7 @@ from typing import Dict, List
 import numpy as np
 from common import (
     CTL_CFG,
+    EXP_CFG,
     EXPERIMENT,
     PERIOD,
     PLANT_CFG,
@@ -73,7 +74,7 @@ def rig_run(mode: str, n_periods: int, work: Path) -> Dict:
     """One rig run in ``mode`` over ``n_periods`` anchor periods; returns its statistics."""
     m = MODES[mode]
     work.mkdir(parents=True, exist_ok=True)
-    exp = CTL_CFG / f'{EXPERIMENT}.yaml'
+    exp = EXP_CFG / f'{EXPERIMENT}.yaml'
     window_s = n_periods * PERIOD
     probe = start([sys.executable, BENCH / 'probe.py', '--duration', f'{WARMUP_S + window_s + 3.0:.1f}',
                    '--out', work / 'probe.npz'], work / 'probe.log')

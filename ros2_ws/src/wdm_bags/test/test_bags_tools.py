@@ -1,4 +1,4 @@
-"""validate_model, the excitation node (through the lockstep simulator) and whatif."""
+"""validate_model and the excitation node (wdm_experiments; through the lockstep simulator) on bags, and whatif."""
 
 import math
 import re
@@ -26,7 +26,8 @@ def _installed(pkg: str, exe: str) -> Path:
 def _fig4_bag(path: Path, duration: float) -> Path:
     """An open-loop run of wdm_core's plant stepper with the paper's Fig. 4 plant
     (damping_scale 1.5, angle_offset 0.47 deg), written with our own writer."""
-    from wdm_bags.excitation_signal import Excitation
+    from wdm_experiments.excitation_signal import Excitation
+
     from wdm_bags.synthetic import SyntheticBag
     from wdm_core.model import PlantModel
     from wdm_core.params import load_plant_params, load_test_model
@@ -58,7 +59,7 @@ def _parse_validate(stdout: str):
 
 def test_validate_model_recovers_damping_and_offset(tmp_path, exe, ros_env):
     bag = _fig4_bag(tmp_path / 'fig4', 12.0)
-    res = subprocess.run([str(exe('validate_model')), str(bag), '--out', str(tmp_path / 'v')],
+    res = subprocess.run([str(_installed('wdm_experiments', 'validate_model')), str(bag), '--out', str(tmp_path / 'v')],
                          env=ros_env, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     before, after, damping, offset = _parse_validate(res.stdout)
@@ -100,7 +101,7 @@ def test_open_loop_excitation_through_the_lockstep_simulator(tmp_path, exe, ros_
             if m and int(m.group(2)) > 0:
                 wanted.discard(m.group(1))
         assert not wanted, ''.join(err_lines)
-        ex = subprocess.run([str(exe('excitation')), '--ros-args', '--params-file',
+        ex = subprocess.run([str(_installed('wdm_experiments', 'excitation')), '--ros-args', '--params-file',
                              str(ex_cfg), '-p', 'min_subscribers:=2'], env=ros_env,
                             capture_output=True, text=True, timeout=60)
         assert ex.returncode == 0, ex.stderr      # ends by itself after duration_s
@@ -117,7 +118,7 @@ def test_open_loop_excitation_through_the_lockstep_simulator(tmp_path, exe, ros_
     # every command of the 10 s excitation, and every sample it answered, was recorded
     assert counts['/wdm/wing_cmd'] >= int(10.0 * 61.03)
     assert counts['/wdm/encoder'] >= counts['/wdm/wing_cmd']
-    res = subprocess.run([str(exe('validate_model')), str(bag)], env=ros_env,
+    res = subprocess.run([str(_installed('wdm_experiments', 'validate_model')), str(bag)], env=ros_env,
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     before, after, damping, offset = _parse_validate(res.stdout)

@@ -4,12 +4,14 @@ import math
 
 import numpy as np
 import pytest
+from wdm_experiments import robustness
+from wdm_experiments.catalog import experiment_files
 
-from wdm_core import batch, robustness, vecsim
+from wdm_core import batch, vecsim
 
 
 def _case(exp, **ctl):
-    files = batch.experiment_files(exp)
+    files = experiment_files(exp)
     pv = batch.merged_params(files, 'plant_sim')
     cv = batch.merged_params(files, 'adaptive_controller', ctl)
     return pv, cv
