@@ -27,8 +27,8 @@ Estimator (per case): the prediction error eps = y_f - phi . p, phi = [-F_f, J_n
 
 P0 = diag(p0 (N m)^2 for each beta_i, p0_inertia_ratio for Lambda): Lambda starts with a smaller covariance, so
 that in the first, unexcited seconds of a cold start (the maneuver's hold) it cannot jump on the little the
-filtered acceleration shows.  m2 (``noise``, (N m)^2) weights the samples; with r = 0 this is exactly recursive least squares
-(``rls_update`` on a static regression converges to the least-squares solution: tested).  After each
+filtered acceleration shows.  m2 (``noise``, (N m)^2) weights the samples; with r = 0 this is exactly recursive
+least squares (``rls_update`` on a static regression converges to the least-squares solution: tested).  After each
 update p is projected onto the box beta_min <= beta <= beta_max, Lambda_min <= Lambda <= Lambda_max
 (clipping; the box is convex, and clipping is the Euclidean projection onto it).
 

@@ -161,7 +161,8 @@ def simulate(cases: Sequence[CaseSpec], cycles: float, integration_rate_hz: Opti
                  K.K_MGC: known.mass * known.gravity * known.c, K.K_CS: count_size(c0.plant.counts_per_rev),
                  K.K_RATE: integration_rate_hz if integration_rate_hz is not None else c0.plant.integration_rate_hz,
                  K.K_DUR: duration, K.K_CTL_T: ctl0.config.period, K.K_LAM: pe0.filter_lambda,
-                 K.K_NOISE: pe0.noise, K.K_FORGET: pe0.forgetting, K.K_TRMAX: pe0.trace_max, K.K_P0: pe0.p0, K.K_P0L: pe0.p0_inertia_ratio,
+                 K.K_NOISE: pe0.noise, K.K_FORGET: pe0.forgetting, K.K_TRMAX: pe0.trace_max, K.K_P0: pe0.p0,
+                 K.K_P0L: pe0.p0_inertia_ratio,
                  K.K_RMS_A: 1.0 - math.exp(-pe0.period / pe0.rms_time)}.items():
         kk[i] = v
     ad, bd = adaptation.filter_matrices(pe0.filter_lambda, pe0.period)
