@@ -2,7 +2,6 @@
 
 import math
 import re
-import signal
 import subprocess
 import time
 from pathlib import Path
@@ -70,8 +69,8 @@ def test_validate_model_recovers_damping_and_offset(tmp_path, exe, ros_env):
     assert (tmp_path / 'v' / 'validation.png').stat().st_size > 1000
 
 
-def test_open_loop_excitation_through_the_lockstep_simulator(tmp_path, exe, ros_env):
-    plant_exe = _installed('wdm_plant_sim', 'plant_sim')
+def test_open_loop_excitation_through_the_lockstep_simulator(tmp_path, exe, ros_env, nodes):
+    from wdm_ros.supervisor import Announced
     plant_cfg = tmp_path / 'plant.yaml'
     plant_cfg.write_text('plant_sim:\n  ros__parameters:\n    lockstep: true\n'
                          '    damping_scale: 1.5\n    angle_offset_deg: 0.47\n'
@@ -80,39 +79,17 @@ def test_open_loop_excitation_through_the_lockstep_simulator(tmp_path, exe, ros_
     ex_cfg.write_text('excitation:\n  ros__parameters:\n    trigger: sample\n'
                       '    duration_s: 10.0\n    offset_deg: 10.0\n')
     bag = tmp_path / 'open_loop'
-    rec = subprocess.Popen([str(exe('record')), '-o', str(bag), '--experiment',
-                            'open_loop_excitation'], env=ros_env,
-                           stderr=subprocess.PIPE, text=True)
-    plant = None
-    err_lines = []
-    try:
-        # The plant waits for its first command (lockstep); start the excitation only once
-        # the recorder has matched the plant's streams, and let the excitation wait until the
-        # recorder and the plant both subscribe to its commands (min_subscribers 2).
-        plant = subprocess.Popen([str(plant_exe), '--ros-args', '--params-file',
-                                  str(plant_cfg)], env=ros_env, stderr=subprocess.DEVNULL,
-                                 stdout=subprocess.DEVNULL)
-        wanted = {'/wdm/encoder', '/wdm/wing_angle', '/clock'}
-        deadline = time.monotonic() + 30
-        while wanted and time.monotonic() < deadline:
-            line = rec.stderr.readline()
-            err_lines.append(line)
-            m = re.match(r'record: matched (\S+) \((\d+) publishers\)', line)
-            if m and int(m.group(2)) > 0:
-                wanted.discard(m.group(1))
-        assert not wanted, ''.join(err_lines)
-        ex = subprocess.run([str(_installed('wdm_experiments', 'excitation')), '--ros-args', '--params-file',
-                             str(ex_cfg), '-p', 'min_subscribers:=2'], env=ros_env,
-                            capture_output=True, text=True, timeout=60)
-        assert ex.returncode == 0, ex.stderr      # ends by itself after duration_s
-        time.sleep(0.5)
-    finally:
-        if plant is not None:
-            plant.send_signal(signal.SIGINT)
-            plant.wait(timeout=15)
-        rec.send_signal(signal.SIGINT)
-        _, err = rec.communicate(timeout=20)
-    assert rec.returncode == 0, err
+    # The plant waits for its first command (lockstep); the excitation starts once the recorder has
+    # announced on /wdm/ready that it matched the plant's streams, and waits itself until the recorder
+    # and the plant both subscribe to its commands (min_subscribers 2).
+    rec = nodes.start('record', 'wdm_bags', 'record', ['-o', bag, '--experiment', 'open_loop_excitation'])
+    plant = nodes.start('plant', 'wdm_plant_sim', 'plant_sim', ['--ros-args', '--params-file', plant_cfg])
+    nodes.wait_ready(rec, Announced({'/wdm/encoder': 1, '/wdm/wing_angle': 1, '/clock': 1}), timeout=60)
+    nodes.run('excitation', 'wdm_experiments', 'excitation',
+              ['--ros-args', '--params-file', ex_cfg, '-p', 'min_subscribers:=2'], timeout=60)   # ends by itself
+    time.sleep(0.5)
+    nodes.stop(plant)
+    assert nodes.stop(rec) == 0, rec.tail(30)
     reader = bf.BagReader(bag)
     counts = {n: t.message_count for n, t in reader.topics.items()}
     # every command of the 10 s excitation, and every sample it answered, was recorded

@@ -14,7 +14,6 @@ import csv
 import math
 import os
 import random
-import signal
 import subprocess
 import sys
 import time
@@ -23,6 +22,7 @@ from pathlib import Path
 import pytest
 
 from wdm_core import batch
+from wdm_ros.supervisor import Supervisor
 
 ROOT = Path(__file__).resolve().parents[4]
 INSTALL = ROOT / 'ros2_ws' / 'install'
@@ -49,16 +49,6 @@ def _env():
     env['ROS_DOMAIN_ID'] = os.environ.get('WDM_TEST_DOMAIN_ID') or str(random.randint(100, 200))
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     return env
-
-
-def _stop(proc):
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 def _steps(duration):
@@ -94,41 +84,30 @@ def _bag_counts(bag_dir):
 
 
 def lockstep_run(out: Path, duration: float, env) -> dict:
-    """One lockstep run from scratch: every node started together, no sleeps; the handshake orders it."""
+    """One lockstep run from scratch: every node started together (by the supervisor), no sleeps; the
+    handshake orders it.  A node that dies meanwhile fails the run at once, with its log's tail."""
     bag = BAG_EXE.exists()
-    logs = {n: open(out / f'{n}.log', 'w', buffering=1) for n in ('ctl', 'rec', 'bag', 'plant')}
-    procs = {}
-    try:
+    with Supervisor(out, env) as sup:
         if bag:
-            procs['bag'] = subprocess.Popen([str(BAG_EXE), '-o', str(out / 'bag'), '--all', '--compression', 'none'],
-                                            env=env, stdout=logs['bag'], stderr=subprocess.STDOUT)
-        procs['rec'] = subprocess.Popen([str(REC_EXE), '--ros-args', '-p', f'out_dir:={out}/csv'], env=env,
-                                        stdout=logs['rec'], stderr=subprocess.STDOUT)
+            sup.start('bag', 'wdm_bags', 'record', ['-o', out / 'bag', '--all', '--compression', 'none'])
+        rec = sup.start('rec', 'wdm_controller', 'state_recorder', ['--ros-args', '-p', f'out_dir:={out}/csv'])
         wait_ctl = 'plant_sim,state_recorder' + (',wdm_bag_recorder' if bag else '')
-        procs['ctl'] = subprocess.Popen(
-            [str(CTL_EXE), '--ros-args', '--params-file', str(CFG / 'adaptive_controller.yaml'),
-             '--params-file', str(EXP), '-p', f'ready_wait_for:={wait_ctl}'],
-            env=env, stdout=logs['ctl'], stderr=subprocess.STDOUT)
+        ctl = sup.start('ctl', 'wdm_controller', 'adaptive_controller',
+                        ['--ros-args', '--params-file', CFG / 'adaptive_controller.yaml', '--params-file', EXP,
+                         '-p', f'ready_wait_for:={wait_ctl}'])
         t0 = time.monotonic()
-        plant = subprocess.run(
-            [str(PLANT_EXE), '--ros-args', '--params-file', str(PLANT_CFG), '--params-file', str(EXP),
-             '-p', f'max_sim_time_s:={duration}',
-             '-p', 'ready_wait_for:=adaptive_controller' + (',wdm_bag_recorder' if bag else '')],
-            env=env, stdout=logs['plant'], stderr=subprocess.STDOUT, timeout=90)
+        plant = sup.start('plant', 'wdm_plant_sim', 'plant_sim',
+                          ['--ros-args', '--params-file', PLANT_CFG, '--params-file', EXP,
+                           '-p', f'max_sim_time_s:={duration}',
+                           '-p', 'ready_wait_for:=adaptive_controller' + (',wdm_bag_recorder' if bag else '')],
+                          expect_exit=True)
+        code = sup.wait_exit(plant, timeout=90)
         wall = time.monotonic() - t0
-    finally:
+        assert code == 0, plant.tail(30)
         # the controller first: it waits until every reader acknowledged its messages; then the recorders
-        if 'ctl' in procs:
-            _stop(procs['ctl'])
-        recorders = [procs[n] for n in ('rec', 'bag') if n in procs]
-        for p in recorders:
-            if p.poll() is None:
-                p.send_signal(signal.SIGTERM)
-        for p in recorders:
-            _stop(p)
-        for fh in logs.values():
-            fh.close()
-    assert plant.returncode == 0, (out / 'plant.log').read_text()
+        sup.stop(ctl)
+        sup.stop_together([p for p in sup.procs if p.name in ('rec', 'bag')])
+        assert rec.returncode == 0, rec.tail(30)
     counts, run_wall = _bag_counts(out / 'bag') if bag else (None, wall)
     return {'rows': _csv(out / 'csv' / 'controller_state.csv'), 'cmds': _csv(out / 'csv' / 'wing_cmd.csv'),
             'ests': _csv(out / 'csv' / 'estimates.csv'), 'wall': wall, 'run_wall': run_wall, 'out': out,

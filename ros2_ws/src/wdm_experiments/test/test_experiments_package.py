@@ -2,6 +2,7 @@
 executables keep their old names working; the launch files name only executables that exist."""
 
 import ast
+import os
 import runpy
 import subprocess
 from pathlib import Path
@@ -47,13 +48,24 @@ def test_launch_files_are_python_and_name_installed_executables():
             find_executable(package, executable)        # raises if it is not installed
 
 
-def test_old_names_of_moved_executables_still_work():
+def test_old_names_of_moved_executables_still_work(tmp_path):
+    """`ros2 run wdm_bags validate_model ARGS` names the new place and starts wdm_experiments'
+    executable with the same arguments (a stand-in executable under a prefix shows what it got)."""
     from wdm_ros.supervisor import find_executable
     old = find_executable('wdm_bags', 'validate_model')
-    res = subprocess.run([str(old), '--help'], capture_output=True, text=True, timeout=60)
+    prefix = tmp_path / 'prefix'
+    stand_in = prefix / 'lib' / 'wdm_experiments' / 'validate_model'
+    stand_in.parent.mkdir(parents=True)
+    stand_in.write_text('#!/bin/sh\necho "new validate_model got: $*"\n')
+    stand_in.chmod(0o755)
+    env = dict(os.environ, AMENT_PREFIX_PATH=str(prefix))
+    res = subprocess.run([str(old), 'BAG', '--fit', 'mass'], capture_output=True, text=True, timeout=60, env=env)
     assert res.returncode == 0, res.stderr
     assert 'moved to wdm_experiments; use `ros2 run wdm_experiments validate_model`' in res.stderr
-    assert 'usage: validate_model' in res.stdout
+    assert res.stdout.strip() == 'new validate_model got: BAG --fit mass'
+    res = subprocess.run([str(old)], capture_output=True, text=True, timeout=60,
+                         env=dict(os.environ, AMENT_PREFIX_PATH=str(tmp_path / 'empty')))
+    assert res.returncode == 2 and 'wdm_experiments is not installed' in res.stderr
     with pytest.raises(SystemExit) as err:          # python -m wdm_core.batch
         runpy.run_module('wdm_core.batch', run_name='__main__')
     assert 'run `wdm_batch ...` or `python -m wdm_experiments.batch_cli ...`' in str(err.value.code)

@@ -80,9 +80,11 @@ def test_a_node_that_refuses_its_configuration_is_reported_with_its_code_and_log
         with pytest.raises(NodeFailed) as err:
             sup.start('controller', 'wdm_controller', 'adaptive_controller',
                       ['--ros-args', '-p', 'rate_h:=2.0'], ready=Announced(), timeout=90)
+            # the node may announce itself before it checks its parameters: then watching catches it
+            sup.watch(60)
     exc = err.value
     assert exc.returncode == 2 and exc.exit_code == 2
-    assert 'controller exited during start-up (exit code 2)' in str(exc)
+    assert 'controller exited' in str(exc) and '(exit code 2)' in str(exc)
     assert 'refusing to start' in exc.tail and "'rate_h'" in exc.tail
     assert str(tmp_path / 'controller.log') in str(exc)
 

@@ -319,25 +319,36 @@ class Supervisor:
     # ---- stopping
     def stop(self, proc: Proc, timeouts: Sequence[float] = STOP_TIMEOUTS_S) -> int:
         """SIGINT to its process group, then SIGTERM, then SIGKILL (after ``timeouts`` s); its exit code."""
+        return self.stop_together([proc], timeouts)[proc.name]
+
+    def stop_together(self, procs: Sequence[Proc], timeouts: Sequence[float] = STOP_TIMEOUTS_S) -> Dict[str, int]:
+        """Stop several processes at once (no order among them, e.g. two recorders): each signal goes to
+        every group still running, then the timeout runs for all of them; exit codes by name."""
         for sig, wait_s in zip((signal.SIGINT, signal.SIGTERM), timeouts):
-            if proc.poll() is not None:
+            running = [p for p in procs if p.poll() is None]
+            if not running:
                 break
-            try:
-                os.killpg(proc.pid, sig)
-            except ProcessLookupError:
-                break
+            for p in running:
+                try:
+                    os.killpg(p.pid, sig)
+                except ProcessLookupError:
+                    pass
             end = time.monotonic() + wait_s
-            while proc.poll() is None and time.monotonic() < end:
+            while any(p.poll() is None for p in running) and time.monotonic() < end:
                 time.sleep(POLL_S / 5)
-        if proc.poll() is None:
-            try:
-                os.killpg(proc.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-            while proc.poll() is None:
+        for p in procs:
+            if p.poll() is None:
+                try:
+                    os.killpg(p.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+        codes = {}
+        for p in procs:
+            while p.poll() is None:
                 time.sleep(POLL_S / 5)
-        proc.reap()
-        return proc.returncode
+            p.reap()
+            codes[p.name] = p.returncode
+        return codes
 
     def stop_all(self, timeouts: Sequence[float] = STOP_TIMEOUTS_S) -> Dict[str, int]:
         """Stop every process, the last started first; exit codes by name."""
