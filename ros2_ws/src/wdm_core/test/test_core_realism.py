@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from wdm_experiments.catalog import experiment_files  # the experiments' params files (test input)
 
 from wdm_core import batch
 from wdm_core.encoder import count_size
@@ -13,8 +14,6 @@ from wdm_core.params import load_plant_params, load_test_model
 from wdm_core.plant import Plant, Realism
 from wdm_core.servo import ServoParams
 from wdm_core.sim_config import REALISM_DEFAULTS
-
-from wdm_experiments.catalog import experiment_files  # the experiments' params files (test input)
 
 
 def _plant(**realism):

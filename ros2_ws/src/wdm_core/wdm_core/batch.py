@@ -28,7 +28,7 @@ import sys
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Optional, Sequence
 
-from wdm_core.control import (AdaptiveController, StepResult, load_params_yaml, settings_from_params)
+from wdm_core.control import AdaptiveController, StepResult, load_params_yaml, settings_from_params
 from wdm_core.errors import ConfigError
 from wdm_core.sim_config import build_plant, plant_sim_config
 
@@ -112,7 +112,7 @@ def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duratio
     pcfg = plant_sim_config(plant_values)
     plant = build_plant(pcfg)
     result = BatchResult()
-    acc: dict[int, list[float]] = {}
+    acc: dict[int, list[Any]] = {}   # per cycle: n, sums, max, counts, beta, ratio
     k = 0
     t_start_ns: Optional[int] = None
     while True:
@@ -145,7 +145,7 @@ def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duratio
     return result
 
 
-def _accumulate(acc: dict[int, list], res: StepResult, theta_true: float) -> None:
+def _accumulate(acc: dict[int, list[Any]], res: StepResult, theta_true: float) -> None:
     a = acc.setdefault(res.cycle, [0, 0.0, 0.0, 0.0, 0, 0, (), 1.0])
     a[0] += 1
     a[1] += res.e * res.e

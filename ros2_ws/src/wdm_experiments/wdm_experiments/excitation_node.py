@@ -4,7 +4,8 @@ trigger 'timer' (hardware, real time): publishes at rate_hz, stamped with the no
 trigger 'sample' (the lockstep simulator): answers every /wdm/encoder sample with the command
 for that sample's stamp (header.stamp copied exactly), as the lockstep protocol requires.
 With ready_wait_for set, the first command waits for the start-up handshake of
-wdm_ros.readiness (lockstep: scripts/experiment.sh sets it).  Ends by itself (exit 0) after duration_s.  Parameters: config/excitation.yaml.
+wdm_ros.readiness (lockstep: scripts/experiment.sh sets it).  Ends by itself (exit 0) after
+duration_s.  Parameters: config/excitation.yaml.
 """
 
 import math
@@ -14,14 +15,13 @@ from rclpy.node import Node
 from rclpy.task import Future
 
 from wdm_core.errors import ConfigError
+from wdm_experiments.excitation_signal import Excitation
 from wdm_msgs.msg import EncoderReading, WingCommand
 from wdm_ros.params import ParamSpec, declare_params
 from wdm_ros.readiness import Announcer, ReadyGate, parse_wait_for
 from wdm_ros.run import run_node
 from wdm_ros.time import from_stamp
 from wdm_ros.topics import ENCODER, WING_CMD, rig_qos
-
-from wdm_experiments.excitation_signal import Excitation
 
 SPECS = [
     ParamSpec('offset_deg', 0.0, 'mean wing incidence phi (deg)', -45.0, 45.0),

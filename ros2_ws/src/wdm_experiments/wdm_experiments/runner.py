@@ -32,9 +32,8 @@ from typing import Optional, Sequence
 import yaml
 
 from wdm_core.errors import ConfigError
-from wdm_ros.supervisor import Announced, NodeFailed, Supervisor, exit_on_signals, find_executable
-
 from wdm_experiments.catalog import RUNNABLE, find_config
+from wdm_ros.supervisor import Announced, NodeFailed, Supervisor, exit_on_signals, find_executable
 
 MANEUVER_PERIOD_S = 16.7        # s per cycle of the paper's maneuvers (the --cycles unit)
 REALTIME_MARGIN_S = 5.0         # s the real-time plant runs beyond the maneuvers (the controller's start-up)

@@ -148,7 +148,7 @@ class Proc:
 class Readiness:
     """A condition on a started process; ``check`` returns '' when it holds, else what is missing."""
 
-    def check(self, sup: 'Supervisor', proc: Proc) -> str:
+    def check(self, sup: Supervisor, proc: Proc) -> str:
         raise NotImplementedError
 
 
@@ -159,7 +159,7 @@ class Announced(Readiness):
 
     matched: Mapping[str, int] = field(default_factory=dict)
 
-    def check(self, sup: 'Supervisor', proc: Proc) -> str:
+    def check(self, sup: Supervisor, proc: Proc) -> str:
         ann = sup.graph().announcement_of_pid(proc.pid)
         if ann is None:
             return f'no announcement on /wdm/ready from pid {proc.pid} yet'
@@ -173,7 +173,7 @@ class InGraph(Readiness):
 
     node_name: str
 
-    def check(self, sup: 'Supervisor', proc: Proc) -> str:
+    def check(self, sup: Supervisor, proc: Proc) -> str:
         return '' if self.node_name in sup.graph().node_names() else f'node {self.node_name} not in the graph yet'
 
 
@@ -183,7 +183,7 @@ class FileExists(Readiness):
 
     path: Path
 
-    def check(self, sup: 'Supervisor', proc: Proc) -> str:
+    def check(self, sup: Supervisor, proc: Proc) -> str:
         return '' if Path(self.path).exists() else f'{self.path} not written yet'
 
 
@@ -319,25 +319,36 @@ class Supervisor:
     # ---- stopping
     def stop(self, proc: Proc, timeouts: Sequence[float] = STOP_TIMEOUTS_S) -> int:
         """SIGINT to its process group, then SIGTERM, then SIGKILL (after ``timeouts`` s); its exit code."""
+        return self.stop_together([proc], timeouts)[proc.name]
+
+    def stop_together(self, procs: Sequence[Proc], timeouts: Sequence[float] = STOP_TIMEOUTS_S) -> Dict[str, int]:
+        """Stop several processes at once (no order among them, e.g. two recorders): each signal goes to
+        every group still running, then the timeout runs for all of them; exit codes by name."""
         for sig, wait_s in zip((signal.SIGINT, signal.SIGTERM), timeouts):
-            if proc.poll() is not None:
+            running = [p for p in procs if p.poll() is None]
+            if not running:
                 break
-            try:
-                os.killpg(proc.pid, sig)
-            except ProcessLookupError:
-                break
+            for p in running:
+                try:
+                    os.killpg(p.pid, sig)
+                except ProcessLookupError:
+                    pass
             end = time.monotonic() + wait_s
-            while proc.poll() is None and time.monotonic() < end:
+            while any(p.poll() is None for p in running) and time.monotonic() < end:
                 time.sleep(POLL_S / 5)
-        if proc.poll() is None:
-            try:
-                os.killpg(proc.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-            while proc.poll() is None:
+        for p in procs:
+            if p.poll() is None:
+                try:
+                    os.killpg(p.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+        codes = {}
+        for p in procs:
+            while p.poll() is None:
                 time.sleep(POLL_S / 5)
-        proc.reap()
-        return proc.returncode
+            p.reap()
+            codes[p.name] = p.returncode
+        return codes
 
     def stop_all(self, timeouts: Sequence[float] = STOP_TIMEOUTS_S) -> Dict[str, int]:
         """Stop every process, the last started first; exit codes by name."""
@@ -359,7 +370,7 @@ class Supervisor:
                 self._watchdog.wait()
                 self._watchdog = None
 
-    def __enter__(self) -> 'Supervisor':
+    def __enter__(self) -> Supervisor:
         return self
 
     def __exit__(self, *exc) -> None:
