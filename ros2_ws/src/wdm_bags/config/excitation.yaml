@@ -13,3 +13,13 @@ excitation:
     trigger: timer
     rate_hz: 61.03
     min_subscribers: 1            # 2 with a recorder running: no command goes unrecorded
+    # the controller's input guard (wdm_core/input_guard.py): a sample marked fault, implausible or
+    # (timer) stale holds safe_phi_deg; resume after resume_samples good samples, blended over resume_ramp_s
+    safe_phi_deg: 0.0
+    stale_periods: 3.0
+    theta_min_deg: -90.0
+    theta_max_deg: 90.0
+    max_theta_rate_deg_s: 1000.0
+    max_future_s: 0.1
+    resume_samples: 10
+    resume_ramp_s: 1.5

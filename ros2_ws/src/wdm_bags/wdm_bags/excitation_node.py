@@ -9,16 +9,20 @@ wdm_ros.readiness (lockstep: scripts/experiment.sh sets it).  Ends by itself (ex
 
 import math
 import sys
+import time
 
 from rclpy.node import Node
 from rclpy.task import Future
 
+from wdm_core.control import PARAM_DEFAULTS
 from wdm_core.errors import ConfigError
+from wdm_core.input_guard import GUARD_PARAM_DEFAULTS as G, HOLD_NAMES, HOLD_NONE, CommandGate, InputGuard, \
+    guard_config_from_params
 from wdm_msgs.msg import EncoderReading, WingCommand
 from wdm_ros.params import ParamSpec, declare_params
 from wdm_ros.readiness import Announcer, ReadyGate, parse_wait_for
 from wdm_ros.run import run_node
-from wdm_ros.time import from_stamp
+from wdm_ros.time import from_stamp, stamp_to_ns
 from wdm_ros.topics import ENCODER, WING_CMD, rig_qos
 
 from .excitation_signal import Excitation
@@ -39,6 +43,21 @@ SPECS = [
     ParamSpec('ready_wait_for', '', 'comma-separated node names (e.g. plant_sim,state_recorder,'
               'wdm_bag_recorder) whose /wdm/ready announcement the first command waits for, /wdm/wing_cmd '
               'matched in both directions (wdm_ros.readiness); empty = only min_subscribers'),
+    # the controller's input guard (wdm_core/input_guard.py), same names and defaults
+    ParamSpec('safe_phi_deg', PARAM_DEFAULTS['safe_phi_deg'], 'phi held while an encoder sample is rejected, '
+              'marked fault by its source or (timer) not fresh, deg', -45.0, 45.0),
+    ParamSpec('stale_periods', PARAM_DEFAULTS['stale_periods'], 'trigger timer: the newest good sample older '
+              'than this many periods of rate_hz holds safe_phi_deg', 0.5, 1000.0),
+    ParamSpec('theta_min_deg', G['theta_min_deg'], 'plausible pitch range, lower end, deg', -360.0, 360.0),
+    ParamSpec('theta_max_deg', G['theta_max_deg'], 'plausible pitch range, upper end, deg', -360.0, 360.0),
+    ParamSpec('max_theta_rate_deg_s', G['max_theta_rate_deg_s'], 'a faster change between samples is a jump, '
+              'deg/s', 1.0, 1e6),
+    ParamSpec('max_future_s', G['max_future_s'], 'trigger timer: a sample stamped further ahead of the clock is '
+              'rejected, s', 0.0, 10.0),
+    ParamSpec('resume_samples', G['resume_samples'], 'after a hold: consecutive good samples before the '
+              'excitation resumes', 1, 100000),
+    ParamSpec('resume_ramp_s', G['resume_ramp_s'], 'after a hold: blend from safe_phi_deg back onto the '
+              'excitation over this time, s', 0.0, 60.0),
 ]
 
 
@@ -66,10 +85,15 @@ class ExcitationNode(Node):
         except ValueError as exc:
             raise ConfigError('ready_wait_for', str(exc)) from None
         self.pending = None   # the newest sample's stamp while the handshake is not complete
+        self.timer = v['trigger'] == 'timer'
+        self.safe_phi = math.radians(v['safe_phi_deg'])
+        guard = InputGuard(guard_config_from_params(v, 1.0 / v['rate_hz'], v['stale_periods']))
+        self.safety = CommandGate(guard, int(v['resume_samples']), float(v['resume_ramp_s']))
+        self.logged = None
         self.pub = self.create_publisher(WingCommand, WING_CMD, rig_qos())
         self.gate = ReadyGate(self, (self.pub,), wait_for, on_open=self.on_gate_open)
-        if v['trigger'] == 'sample':
-            sub = self.create_subscription(EncoderReading, ENCODER, self.on_sample, rig_qos())
+        sub = self.create_subscription(EncoderReading, ENCODER, self.on_sample, rig_qos())
+        if not self.timer:
             self.announcer = Announcer(self, lambda: (sub,))
         else:
             self.create_timer(1.0 / v['rate_hz'], self.on_timer)
@@ -85,20 +109,37 @@ class ExcitationNode(Node):
             self.get_logger().info(f'waiting for {self.min_subscribers} subscribers on {WING_CMD}')
         return False
 
-    def command(self, stamp, t: float) -> None:
+    def command(self, stamp, t: float, now_mono=None) -> None:
         if not self.ready():
             return
-        if self.t_first is None:
-            self.t_first = t
-        elapsed = t - self.t_first
+        elapsed = 0.0 if self.t_first is None else t - self.t_first
+        phi, code = self.safety.command(t, self.signal.phi(elapsed), self.safe_phi,
+                                        t if self.timer else None, now_mono)
+        if code == HOLD_NONE and self.t_first is None:
+            self.t_first = t          # the excitation's clock starts at its first command that is not a hold
+        if (code, self.safety.detail) != self.logged:
+            self.logged = (code, self.safety.detail)
+            if code == HOLD_NONE:     # (one call site per severity: rclpy's throttled log requires it)
+                self.get_logger().info('excitation running', throttle_duration_sec=1.0)
+            else:
+                self.get_logger().warn(f'holding phi = {math.degrees(self.safe_phi):g} deg: {HOLD_NAMES[code]} '
+                                       f'({self.safety.detail}; {self.safety.guard.rejected} samples rejected)',
+                                       throttle_duration_sec=1.0)
         msg = WingCommand()
         msg.header.stamp = stamp
-        msg.phi = self.signal.phi(elapsed)
+        msg.phi = phi
+        if code != HOLD_NONE:
+            msg.xi = math.nan         # as the controller's safe command
         self.pub.publish(msg)
-        if elapsed >= self.signal.duration and not self.done_future.done():
+        if self.t_first is not None and elapsed >= self.signal.duration and not self.done_future.done():
             self.done_future.set_result(True)
 
     def on_sample(self, sample: EncoderReading) -> None:
+        now = None if not self.timer else self.get_clock().now().nanoseconds * 1e-9
+        self.safety.sample(sample.angle, stamp_to_ns(sample.header.stamp) * 1e-9, time.monotonic(), now,
+                           bool(sample.fault))
+        if self.timer:
+            return
         if not self.gate.open:
             self.pending = sample.header.stamp   # answered when the handshake completes
             return
@@ -110,7 +151,7 @@ class ExcitationNode(Node):
 
     def on_timer(self) -> None:
         now = self.get_clock().now()
-        self.command(now.to_msg(), now.nanoseconds * 1e-9)
+        self.command(now.to_msg(), now.nanoseconds * 1e-9, time.monotonic())
 
 
 def main(args=None):

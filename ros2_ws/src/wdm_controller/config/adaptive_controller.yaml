@@ -58,5 +58,5 @@ adaptive_controller:
     max_future_s: 0.1           # timer trigger: a stamp further ahead of the clock is rejected, s
     resume_samples: 10          # after a fault: good samples (estimator restart) before the resume ramp
     resume_ramp_s: 1.5          # s, blend from the held angle onto the running maneuver, adaptation frozen
-    fault_rollback_s: 1.5       # s, on a fault the estimates return to their value this long before
+    fault_rollback_s: 3.0       # s, on a fault the estimates return to their value this long before
     brief_gap_s: 0.25           # s, only stale samples for up to this long: a gap, control carries on

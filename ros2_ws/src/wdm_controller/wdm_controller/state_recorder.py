@@ -21,7 +21,7 @@ from wdm_ros.run import run_node
 from wdm_ros.time import stamp_to_ns
 
 STATE_FIELDS = ('theta_d', 'theta_d_dot', 'theta_d_ddot', 'theta', 'theta_dot', 'theta_ddot', 'e', 'e_dot', 'e1',
-                'xi', 'phi_cmd', 'maneuver_cycle', 'sample_age')
+                'xi', 'phi_cmd', 'maneuver_cycle', 'sample_age', 'rejected_samples', 'hold_reason', 'resume_phase')
 
 
 class StateRecorder(Node):

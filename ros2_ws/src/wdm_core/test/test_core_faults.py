@@ -214,3 +214,69 @@ def test_missing_or_unreadable_estimates_file_is_a_cold_start_or_an_error_when_r
 def test_beta0_range():
     with pytest.raises(ConfigError):
         ControllerConfig(beta0=(1e300, 0.0, 0.0, 0.0)).validate()
+
+
+def test_command_gate_holds_the_open_loop_source_on_bad_or_stale_samples_and_blends_back():
+    """The excitation's gate (wdm_core.input_guard.CommandGate): the controller's guard, then resume_samples
+    good samples, then a raised-cosine blend from the safe command onto the source's own over ramp_s."""
+    from wdm_core.input_guard import CommandGate
+    gate = CommandGate(guard(), resume_samples=5, ramp_s=10 * T)
+    safe, phi = 0.0, 5 * DEG
+    assert gate.command(0.0, phi, safe, 0.0, 0.0) == (safe, HOLD_NO_SAMPLE)      # nothing seen yet
+    assert gate.sample(0.1, 0.0, 0.0, 0.0) == HOLD_NONE
+    assert gate.command(0.0, phi, safe, 0.0, 0.0) == (phi, HOLD_NONE)            # the first start: no blend
+    k = 1
+    for bad, code in ((math.nan, HOLD_REJECTED), (0.1, HOLD_SOURCE_FAULT)):
+        assert gate.sample(bad, k * T, k * T, k * T, fault=code == HOLD_SOURCE_FAULT) == code
+        assert gate.command(k * T, phi, safe, k * T, k * T) == (safe, code)
+        for j in range(4):                                                      # 4 good ones: still holding
+            k += 1
+            assert gate.sample(0.1, k * T, k * T, k * T) == HOLD_NONE
+            assert gate.command(k * T, phi, safe, k * T, k * T) == (safe, code)
+        k += 1
+        gate.sample(0.1, k * T, k * T, k * T)
+        out = []
+        for j in range(11):                                                     # the blend (sample trigger)
+            gate.sample(0.1, (k + j) * T, (k + j) * T)
+            out.append(gate.command((k + j) * T, phi, safe))
+        assert out[0] == (safe, HOLD_NONE) and out[-1] == (phi, HOLD_NONE)
+        assert all(safe < a[0] < phi for a in out[1:-1]) and [a[0] for a in out] == sorted(a[0] for a in out)
+        k += 11
+    assert gate.holds == 2 and gate.guard.rejected == 2
+    # timer trigger: no fresh sample -> hold; samples again -> resume after resume_samples
+    assert gate.command(k * T + 1.0, phi, safe, k * T + 1.0, k * T + 1.0)[1] == HOLD_STALE
+    t = k * T + 1.0
+    for j in range(5):
+        gate.sample(0.1, t + j * T, t + j * T, t + j * T)
+    assert gate.command(t + 4 * T, phi, safe, t + 4 * T, t + 4 * T) == (safe, HOLD_NONE)   # blend starts at safe
+    # a future stamp (timer trigger) is rejected like in the controller
+    assert gate.sample(0.1, t + 10.0, t + 5 * T, t + 5 * T) == HOLD_FUTURE_STAMP
+    with pytest.raises(ConfigError, match='resume_samples'):
+        CommandGate(guard(), 0, 1.0)
+
+
+def test_an_arm_out_of_the_plausible_range_holds_until_it_is_back_then_resumes_normally():
+    """Issue 10 (an arm lost under heavy load): every sample outside [theta_min, theta_max] holds safe, for as
+    long as it lasts, without adapting; once the samples are back inside, the normal resume runs (the guard's
+    jump reference is the last plausible sample, so the return is not a jump after a while away)."""
+    ctl = controller()
+    g, fr = guard(), FaultResume(ctl, ResumeConfig(resume_samples=10, ramp_s=0.5, rollback_s=0.5, period=T))
+    k = 0
+
+    def step(theta):
+        nonlocal k
+        t = k * T
+        k += 1
+        code = g.check(theta, t, t, t)
+        return fr.hold(t, code) if code != HOLD_NONE else fr.step(t, theta, True)
+    for j in range(120):                        # in control, the arm at 20 deg rising to 89 deg
+        assert step(math.radians(20.0 + 69.0 * j / 119)).result is not None
+    outs = [step(math.radians(95.0))]          # the first sample out of range: a fault, rolled back
+    beta = list(ctl.beta)
+    outs += [step(math.radians(95.0 + j)) for j in range(1, 600)]  # 10 s out of range (the arm at 95-695 deg)
+    assert all(o.result is None and o.reason == HOLD_REJECTED for o in outs)
+    assert not ctl.adapting and fr.faults == 1 and g.rejected == 600
+    assert ctl.beta == beta                     # nothing learnt from them
+    outs = [step(math.radians(15.0)) for j in range(10 + int(0.5 / T) + 3)]     # back in range
+    assert [o.result is None for o in outs[:10]] == [True] * 9 + [False]        # resume_samples, then the ramp
+    assert outs[9].phase == PHASE_RAMP and outs[-1].phase == PHASE_RUN and ctl.adapting

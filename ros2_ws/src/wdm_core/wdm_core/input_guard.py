@@ -47,7 +47,8 @@ GUARD_PARAM_DEFAULTS: dict[str, Any] = {
     'max_future_s': 0.1,             # a stamp further ahead of the controller's clock is invalid, s
     'resume_samples': 10,            # consecutive good samples before resuming after a hold
     'resume_ramp_s': 1.5,            # blend from the held angle back onto the maneuver, s
-    'fault_rollback_s': 1.5,         # on a fault, estimates go back to their value this long before, s
+    'fault_rollback_s': 3.0,         # on a fault, estimates go back to their value this long before, s (covers the
+                                     # bridge's frozen-encoder detection, measured 1.7-2.2 s after the freeze)
     'brief_gap_s': 0.25,             # a hold of only stale samples up to this long is a gap, not a fault, s
 }
 
@@ -155,3 +156,69 @@ def guard_config_from_params(values: dict[str, Any], period: float, stale_period
         raise ConfigError('theta_min_deg', f'guard parameters must be numbers: {exc}') from None
     cfg.validate()
     return cfg
+
+
+class CommandGate:
+    """The safe hold of a command source without an estimator (the open-loop excitation), on the same
+    :class:`InputGuard` as the controller: every encoder sample is checked (:meth:`sample`); a rejected or
+    fault-marked sample, no fresh sample (timer trigger) or none yet holds the safe command; after a hold the
+    source resumes only after ``resume_samples`` consecutive good samples, and then blends from the safe
+    command back onto its own over ``ramp_s`` (raised cosine, :meth:`command`).  Times s, angles rad.
+    """
+
+    def __init__(self, guard: InputGuard, resume_samples: int, ramp_s: float) -> None:
+        if not (isinstance(resume_samples, int) and resume_samples >= 1):
+            raise ConfigError('resume_samples', f'must be an integer >= 1, got {resume_samples!r}')
+        if not (math.isfinite(ramp_s) and ramp_s >= 0.0):
+            raise ConfigError('resume_ramp_s', f'must be a finite number >= 0 s, got {ramp_s!r}')
+        self.guard = guard
+        self.resume_samples = resume_samples
+        self.ramp_s = float(ramp_s)
+        self.reason = HOLD_NO_SAMPLE       # the current hold reason (HOLD_NONE = not holding)
+        self.detail = ''
+        self.good = 0                      # consecutive good samples since the last rejection
+        self.holds = 0                     # holds after the first start
+        self.started = False               # the source has commanded once (the first start needs no blend)
+        self._newest: Optional[tuple[float, float]] = None   # (stamp s, receipt s) of the newest good sample
+        self._ramp_t0 = -math.inf          # time the last hold ended (the blend starts), s
+
+    def sample(self, theta: float, stamp: float, receipt: float, now: Optional[float] = None,
+               fault: bool = False) -> int:
+        """Check one encoder sample (arguments as :meth:`InputGuard.check`); return its HOLD_* code."""
+        code = self.guard.check(theta, stamp, receipt, now, fault)
+        if code != HOLD_NONE:
+            self._hold(code, self.guard.last_reason)
+        else:
+            self.good += 1
+            self._newest = (stamp, receipt)
+        return code
+
+    def _hold(self, code: int, detail: str) -> None:
+        if self.reason == HOLD_NONE and self.started:
+            self.holds += 1
+        self.reason, self.detail, self.good = code, detail, 0
+
+    def command(self, t: float, phi: float, safe_phi: float, now: Optional[float] = None,
+                now_mono: Optional[float] = None) -> tuple[float, int]:
+        """(command rad, HOLD_* code) at source time t (s) for the source's own command phi (rad).
+
+        now (s, ROS clock) and now_mono (s, monotonic) given: the timer trigger, the newest good sample must
+        also be fresh (:meth:`InputGuard.freshness`); None: the sample trigger (one command per sample).
+        """
+        if now is not None and now_mono is not None:
+            stamp, receipt = self._newest if self._newest is not None else (None, None)
+            code, age = self.guard.freshness(stamp, receipt, now, now_mono)
+            if code != HOLD_NONE:
+                self._hold(code, f'sample age {age:.3f} s' if math.isfinite(age) else 'no sample')
+        if self.reason != HOLD_NONE:
+            need = self.resume_samples if self.started else 1
+            if self.good < need:
+                return safe_phi, self.reason
+            self.reason, self.detail = HOLD_NONE, ''
+            self._ramp_t0 = t if self.started else -math.inf
+        self.started = True
+        x = (t - self._ramp_t0) / self.ramp_s if self.ramp_s > 0.0 else 1.0
+        if x >= 1.0:
+            return phi, HOLD_NONE
+        w = 0.5 - 0.5 * math.cos(math.pi * max(x, 0.0))
+        return safe_phi + w * (phi - safe_phi), HOLD_NONE

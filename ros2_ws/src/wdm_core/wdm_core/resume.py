@@ -44,7 +44,7 @@ class ResumeConfig:
 
     resume_samples: int = 10
     ramp_s: float = 1.5
-    rollback_s: float = 1.5
+    rollback_s: float = 3.0
     period: float = 1.0 / 61.03
     brief_gap_s: float = 0.25
 

@@ -11,9 +11,16 @@ then adaptation).  Asserted for each fault:
 
 Real time, 50 s to 4 min: these run with WDM_FAULTS_LONG=1 (``scripts/fault_suite.sh``), not in the default
 test run, whose fault budget goes to the deterministic test_hw_fault_sequence_sim.py (the same sequences,
-the same code, simulated time) and the controller's DDS attacks.  A run disturbed by the machine (emulator
-loop gap > 0.1 s, a fault the bridge latched unasked, a hold inside a window) is repeated once and, if
-disturbed again, skipped with the reason."""
+the same code, simulated time) and the controller's DDS attacks.
+
+Under load by design: the emulator is the rig's hardware and runs ahead of the host (SCHED_FIFO 20: a board
+or a kernel driver samples whatever the host does); the bridge and the controller run as a rig computer
+shared with other work must run them (SCHED_FIFO 15 and 10), the recorder (5), the operator sequencing the
+faults (this test process, 5); the load processes and the rest of the machine at normal priority.  The test decides by the clock and judges by the stamps, so its own
+delay in receiving the states changes nothing; brief stale holds of the loaded machine (no rollback, the
+protocol's brief gaps) stay in both windows alike and are counted in the report.  Without SCHED_FIFO the
+cases are skipped with that reason (a 61 Hz loop at normal priority on a loaded host holds safe by design).
+"""
 
 import math
 import os
@@ -28,11 +35,12 @@ from lifecycle_msgs.srv import ChangeState
 from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
 from wdm_msgs.msg import ControllerState, ParameterEstimates
+from wdm_core.input_guard import HOLD_SOURCE_FAULT
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
 
-from wdm_hw_bridge.emulator.harness import (child_env, executable, pick_domain_id, read_state, request_fault,
-                                            start_emulator, stop)
+from wdm_hw_bridge.emulator.harness import (child_env, executable, fifo, pick_domain_id, read_state,
+                                            realtime_permitted, request_fault, start_emulator, stop)
 
 PERIOD = 16.7          # s, one maneuver
 WINDOW_S = 8.0         # s, tracking windows compared
@@ -44,12 +52,16 @@ LONG = os.environ.get('WDM_FAULTS_LONG') == '1'
 
 try:
     CONTROLLER = executable('adaptive_controller', 'wdm_controller')
+    RECORDER = executable('state_recorder', 'wdm_controller')
     from wdm_core import batch
     CONFIGS = batch.experiment_files('delta_adaptive')
 except Exception:   # noqa: BLE001 - the controller package is someone else's
     CONTROLLER = None
 
-pytestmark = [pytest.mark.faults, pytest.mark.skipif(CONTROLLER is None, reason='wdm_controller not installed')]
+pytestmark = [pytest.mark.faults, pytest.mark.skipif(CONTROLLER is None, reason='wdm_controller not installed'),
+              pytest.mark.skipif(not realtime_permitted(), reason='needs SCHED_FIFO (root or an rtprio limit of 20): '
+                                 'at normal priority on a loaded host the 61 Hz loop holds safe on stale samples by '
+                                 'design, so there is no tracking to compare')]
 
 
 def stamp_s(msg):
@@ -66,6 +78,9 @@ class Loop:
         self.domain = pick_domain_id()
         env = child_env(self.domain)
         self.procs = []
+        # the operator (this process) sequences the faults from what it receives: ahead of the load too, or
+        # it sees the fault only seconds late (judged from the recorder's file anyway); back to normal in close
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(5))
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=self.domain)
         self.node = rclpy.create_node('hw_fault_probe', context=self.ctx)
@@ -75,19 +90,29 @@ class Loop:
         self.node.create_subscription(ControllerState, topics.CONTROLLER_STATE, self.states.append, topics.rig_qos())
         self.node.create_subscription(ParameterEstimates, topics.ESTIMATES, self.ests.append, topics.rig_qos())
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
+        # the emulated hardware ahead of the host's processes (a real board or kernel driver samples whatever
+        # the host's load), then the rig's real-time processes (SCHED_FIFO, as on a rig computer shared with
+        # other work); the test process, the load and the rest of the host at normal priority
         self.emu, self.info = start_emulator(mode, str(root), env, ['--plant', 'experiment', '--test-model',
-                                                                    'delta_wing', '--theta0-deg', '15.0'])
+                                                                    'delta_wing', '--theta0-deg', '15.0',
+                                                                    '--priority', 'high'], timeout=90.0)
         self.procs.append(self.emu)
         dev = (['-p', f'serial_port:={self.info["serial_port"]}'] if mode == 'serial' else
                ['-p', 'backend:=sysfs', '-p', f'sysfs_root:={self.info["sysfs_root"]}',
                 '-p', 'max_pitch_rate_deg_s:=3000.0'])
         self.procs.append(subprocess.Popen([executable('hw_bridge'), '--ros-args', *dev, '-p', 'encoder_stale_s:=0.5',
                                             '-p', 'link_timeout_s:=1.0', '-p', 'reconnect_period_s:=0.3'],
-                                           env=env, stdout=open(root / 'bridge.log', 'w'), stderr=subprocess.STDOUT))
+                                           env=env, stdout=open(root / 'bridge.log', 'w'), stderr=subprocess.STDOUT,
+                                           preexec_fn=fifo(15)))
         self.procs.append(subprocess.Popen([CONTROLLER, '--ros-args', '--params-file', CONFIGS[1], '--params-file',
                                             CONFIGS[2], '-p', 'trigger:=timer', '-p', 'use_sim_time:=false'],
                                            env=env, stdout=open(root / 'controller.log', 'w'),
-                                           stderr=subprocess.STDOUT))
+                                           stderr=subprocess.STDOUT, preexec_fn=fifo(10)))
+        # the record the test judges by: the rig's own recorder, ahead of the host like the rest of the rig
+        # (this test process only sequences the faults from what it receives, late or not)
+        self.procs.append(subprocess.Popen([RECORDER, '--ros-args', '-p', f'out_dir:={root / "rec"}'], env=env,
+                                           stdout=open(root / 'recorder.log', 'w'), stderr=subprocess.STDOUT,
+                                           preexec_fn=fifo(5)))
 
     def _on_diag(self, msg):
         for s in msg.status:
@@ -121,8 +146,12 @@ class Loop:
         self.t0 = next(stamp_s(s) for s in self.states if math.isfinite(s.xi))
 
     def t(self):
-        """Controller time of the newest state, s."""
+        """Controller time of the newest state received, s."""
         return stamp_s(self.states[-1]) - self.t0 if self.states else -math.inf
+
+    def now(self):
+        """Controller time now (s): the stamps are the system clock's (use_sim_time false)."""
+        return time.time() - self.t0
 
     def until(self, pred, timeout):
         end = time.monotonic() + timeout
@@ -133,14 +162,14 @@ class Loop:
         return False
 
     def close(self):
-        for proc in reversed(self.procs):
+        for proc in [self.procs[2], self.procs[3], self.procs[1], self.procs[0]]:   # controller, recorder, ...
             stop(proc)
         with open(self.root / 'states.csv', 'w') as fh:       # for the record (and a failure's diagnosis)
-            fh.write('t,theta,theta_d,e,phi_cmd,xi,hold_reason,resume_phase,rejected_samples\n')
+            fh.write('t,theta,theta_d,e,phi_cmd,xi,hold_reason,resume_phase,rejected_samples,sample_age\n')
             t0 = getattr(self, 't0', 0.0)
             for s in self.states:
                 fh.write(f'{stamp_s(s) - t0:.4f},{s.theta:.5f},{s.theta_d:.5f},{s.e:.5f},{s.phi_cmd:.5f},{s.xi:.5f},'
-                         f'{s.hold_reason},{s.resume_phase},{s.rejected_samples}\n')
+                         f'{s.hold_reason},{s.resume_phase},{s.rejected_samples},{s.sample_age:.4f}\n')
         with open(self.root / 'estimates.csv', 'w') as fh:
             fh.write('t,beta0,beta1,beta2,beta3,adapting\n')
             for e in self.ests:
@@ -149,20 +178,24 @@ class Loop:
         self.ex.remove_node(self.node)
         self.node.destroy_node()
         rclpy.shutdown(context=self.ctx)
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
 
 def fault_and_resume(loop, fault, t_inject):
-    """Inject ``fault`` at controller time t_inject, clear, reset, wait for the resume; return a dict."""
-    assert loop.until(lambda: loop.t() >= t_inject, PERIOD + 30.0), 'the run stalled'
-    # inject while controlling (a starved process may be in a brief hold just now)
+    """Inject ``fault`` at controller time t_inject, clear, reset, wait for the resume and one window more;
+    return the operator's times (system clock s, the stamps' clock: use_sim_time false).
+
+    The test process runs at normal priority and may receive the states late or lose some: it decides by
+    the clock and only sequences; the judgement is made afterwards from the recorder's file (``judge``)."""
+    assert loop.until(lambda: loop.now() >= t_inject, PERIOD + 30.0), 'the run stalled'
+    # inject while controlling (a brief stale hold of the loaded machine may be running just now)
     assert loop.until(lambda: loop.states[-1].hold_reason == 0 and loop.states[-1].resume_phase == 0, 5.0), \
         'not in control at the injection time'
-    t_inj = loop.t()
-    beta0 = list(loop.ests[-1].beta)
+    t_inj = time.time()
     request_fault(loop.info, {'freeze': 'freeze 0', 'corrupt': 'corrupt 0.6', 'disconnect': 'disconnect 1.0'}[fault])
-    assert loop.until(lambda: loop.diag.get('hw_bridge: encoder', {}).get('fault') and loop.states[-1].hold_reason != 0,
-                      10.0), f'{fault}: the bridge or the controller never saw the fault'
-    t_hold = loop.t()
+    assert loop.until(lambda: any(s.hold_reason == HOLD_SOURCE_FAULT and stamp_s(s) > t_inj
+                                  for s in loop.states[-30:]), 15.0), \
+        f'{fault}: the bridge or the controller never saw the fault'
     loop.until(lambda: False, 0.5)
     if fault != 'disconnect':
         request_fault(loop.info, 'clear')
@@ -175,88 +208,102 @@ def fault_and_resume(loop, fault, t_inject):
     assert ok, f'{fault}: reset_estop: {msg}'
     if 'not zeroed' in msg:
         assert loop.set_zero().success
-    t_reset = loop.t()
-    assert loop.until(lambda: loop.states[-1].hold_reason == 0 and loop.states[-1].resume_phase == 0
-                      and loop.t() > t_reset, 20.0), f'{fault}: no resume'
-    t_res = loop.t()
-    during = [e for e in loop.ests if t_inj <= stamp_s(e) - loop.t0 <= t_res]
-    moved = max(abs(a - b) for a, b in zip(loop.ests[-1].beta, beta0))
-    peak = max(max(abs(a - b) for a, b in zip(e.beta, beta0)) for e in during)
-    return {'fault': fault, 't_inject': t_inj, 't_hold': t_hold, 't_reset': t_reset, 't_resume': t_res,
-            'beta_moved': moved, 'beta_peak': peak, 'beta0': beta0, 'beta1': list(loop.ests[-1].beta)}
+    t_reset = time.time()
+    assert loop.until(lambda: any(stamp_s(s) > t_reset and s.hold_reason == 0 and s.resume_phase == 0
+                                  for s in loop.states[-5:]), 20.0), f'{fault}: no resume'
+    loop.until(lambda: time.time() > t_reset + WINDOW_S + 4.0, WINDOW_S + 10.0)   # the post window, recorded
+    return {'fault': fault, 't_inject': t_inj, 't_reset': t_reset}
 
 
-def windows_rms(loop, r, t_prev_resume):
-    """(pre RMS, post RMS) of e (rad) over WINDOW_S after the resume and the same phase one cycle earlier."""
-    loop.until(lambda: loop.t() >= r['t_resume'] + WINDOW_S, WINDOW_S + 10.0)
-    steps = [(stamp_s(s) - loop.t0, s) for s in loop.states if math.isfinite(s.xi)]
-    post = [s.e for t, s in steps if r['t_resume'] <= t < r['t_resume'] + WINDOW_S]
-    pre0 = r['t_resume'] - PERIOD
-    assert pre0 >= t_prev_resume and pre0 + WINDOW_S <= r['t_inject'], r   # the pre window is clean
-    pre = [s.e for t, s in steps if pre0 <= t < pre0 + WINDOW_S]
-    held = sum(1 for t, s in ((stamp_s(s) - loop.t0, s) for s in loop.states)
-               if s.hold_reason != 0 and (pre0 <= t < pre0 + WINDOW_S or r['t_resume'] <= t < r['t_resume'] + WINDOW_S))
-    return rms(pre), rms(post), len(pre), len(post), held
+def read_record(root):
+    """The recorder's rows: ([(stamp s, row)] of controller_state.csv, [(stamp s, row)] of estimates.csv)."""
+    import csv
+
+    def rows(name):
+        with open(root / 'rec' / name, newline='') as fh:
+            return [(int(r['stamp_ns']) * 1e-9, {k: float(v) for k, v in r.items()}) for r in csv.DictReader(fh)]
+    return rows('controller_state.csv'), rows('estimates.csv')
+
+
+def judge(states, ests, ev, t_prev, t0):
+    """The outcome of one fault from the record (times in the result: controller time, s since t0)."""
+    t_inj, t_reset = ev['t_inject'], ev['t_reset']
+    t_res = next(t for t, r in states if t > t_reset and r['hold_reason'] == 0 and r['resume_phase'] == 0)
+    # safe from the start of the hold that lasts until the resume (a disconnect: stale first, then marked)
+    i = next(k for k, (t, r) in enumerate(states) if t > t_inj and r['hold_reason'] == HOLD_SOURCE_FAULT)
+    while i > 0 and states[i - 1][0] > t_inj and states[i - 1][1]['hold_reason'] != 0:
+        i -= 1
+    t_hold = states[i][0]
+    betas = [(t, [r[f'beta{j}'] for j in range(4)], r['adapting']) for t, r in ests]
+    beta0 = next(b for t, b, _ in reversed(betas) if t <= t_inj)
+    beta1 = next(b for t, b, _ in betas if t >= t_res)
+    peak = max(max(abs(a - b) for a, b in zip(b, beta0)) for t, b, _ in betas if t_inj <= t <= t_res)
+    steps = [(t, r['e']) for t, r in states if math.isfinite(r['xi'])]
+    post = [e for t, e in steps if t_res <= t < t_res + WINDOW_S]
+    pre0 = t_res - PERIOD
+    assert pre0 >= t_prev and pre0 + WINDOW_S <= t_inj, (ev, t_res)    # the pre window is clean
+    pre = [e for t, e in steps if pre0 <= t < pre0 + WINDOW_S]
+    held = sum(1 for t, r in states if r['hold_reason'] != 0
+               and (pre0 <= t < pre0 + WINDOW_S or t_res <= t < t_res + WINDOW_S))
+    return {'fault': ev['fault'], 't_inject': t_inj - t0, 't_hold': t_hold - t0, 't_reset': t_reset - t0,
+            't_resume': t_res - t0, 'beta_moved': max(abs(a - b) for a, b in zip(beta1, beta0)), 'beta_peak': peak,
+            'beta0': beta0, 'beta1': beta1,
+            'adapting_in_hold': sum(1 for t, _, a in betas if t_hold <= t < t_res and a),
+            'pre_rms': rms(pre), 'post_rms': rms(post), 'n_pre': len(pre), 'n_post': len(post),
+            'held_in_windows': held, '_t_res_abs': t_res}
 
 
 def run_sequence(mode, root, faults):
     """(results, emulator state, the first failed assertion or None, faults the bridge latched unasked)."""
     loop = Loop(mode, root)
-    results, error = [], None
+    events, results, error = [], [], None
     try:
         loop.start()
-        t_prev = 4.0                        # after the start's transient
         for k, fault in enumerate(faults):
-            r = fault_and_resume(loop, fault, FIRST_FAULT_T + k * SPACING)
-            r['pre_rms'], r['post_rms'], r['n_pre'], r['n_post'], r['held_in_windows'] = windows_rms(loop, r, t_prev)
-            t_prev = r['t_resume']
-            results.append(r)
-            check(mode, [r])
+            events.append(fault_and_resume(loop, fault, FIRST_FAULT_T + k * SPACING))
     except AssertionError as exc:
         error = exc
     finally:
-        emu_state = read_state(loop.info)
+        emu_state = dict(read_state(loop.info), priority=loop.info.get('priority'))
         loop.close()
+    if error is None:
+        states, ests = read_record(root)
+        t0 = next(t for t, r in states if math.isfinite(r['xi']))
+        t_prev = t0 + 4.0                    # after the start's transient
+        for ev in events:
+            r = judge(states, ests, ev, t_prev, t0)
+            t_prev = r['_t_res_abs']
+            results.append(r)
     log = (root / 'bridge.log').read_text()
-    return results, emu_state, error, log.count('encoder fault, servo safe') - len(results) - (error is not None)
+    return results, emu_state, error, log.count('encoder fault, servo safe') - len(events) - (error is not None)
 
 
 def report(mode, results):
     for r in results:
-        print(f"{mode} {r['fault']}: injected t={r['t_inject']:.2f} s, held after {(r['t_hold'] - r['t_inject']) * 1e3:.0f} ms, "
+        print(f"\n{mode} {r['fault']}: injected t={r['t_inject']:.2f} s, fault to safe {(r['t_hold'] - r['t_inject']) * 1e3:.0f} ms, "
               f"resumed {(r['t_resume'] - r['t_reset']) * 1e3:.0f} ms after reset_estop; beta moved "
-              f"{r['beta_moved']:.4f} N*m (peak {r['beta_peak']:.4f}); rms e pre {math.degrees(r['pre_rms']):.3f} deg "
-              f"({r['n_pre']} steps), post {math.degrees(r['post_rms']):.3f} deg ({r['n_post']} steps), "
-              f"ratio {r['post_rms'] / r['pre_rms']:.3f}, holds in the windows {r['held_in_windows']}")
+              f"{r['beta_moved']:.4f} N*m (peak {r['beta_peak']:.4f}); adapting steps in the hold {r['adapting_in_hold']}; "
+              f"rms e pre {math.degrees(r['pre_rms']):.3f} deg ({r['n_pre']} steps), post {math.degrees(r['post_rms']):.3f} deg "
+              f"({r['n_post']} steps), ratio {r['post_rms'] / r['pre_rms']:.3f}, brief holds in the windows "
+              f"{r['held_in_windows']}", flush=True)
 
 
 def check(mode, results):
     for r in results:
         assert r['beta_moved'] < BETA_BOUND, (mode, r)
+        assert r['adapting_in_hold'] == 0, (mode, r)
         assert r['n_post'] > 0.75 * WINDOW_S * 61.03 and r['n_pre'] > 0.75 * WINDOW_S * 61.03, (mode, r)
         assert r['post_rms'] <= RMS_RATIO * r['pre_rms'], (mode, r)
 
 
 def run_checked(tmp_path, mode, faults):
-    for attempt in 'ab':
-        (tmp_path / attempt).mkdir()
-        results, emu, error, unasked = run_sequence(mode, tmp_path / attempt, faults)
-        report(mode, results)
-        gap = emu.get('loop_gap_max_s', 0.0)
-        disturbed = gap > 0.1 or unasked > 0 or any(r['held_in_windows'] for r in results)
-        if error is None or not disturbed or attempt == 'b':
-            break
-        # real time on a shared 2-core machine: a starved process breaks the loop (an emulator stall moves
-        # the arm with the last pulse; the bridge latches jump or stale faults); such a run says nothing
-        print(f'{mode}: run disturbed (emulator gap {gap:.3f} s, {unasked} fault(s) latched unasked, unplanned '
-              f"holds {[r['held_in_windows'] for r in results]}; {error}): running again")
-    print(f'{mode}: emulator gap {gap:.3f} s, {unasked} fault(s) latched unasked')
-    if disturbed:
-        pytest.skip(f'{mode}: both runs disturbed by the machine (emulator loop gap {gap:.3f} s, {unasked} '
-                    f'fault(s) the bridge latched unasked): they say nothing about the resume; '
-                    'test_hw_fault_sequence_sim.py checks the same sequences in simulated time')
+    results, emu, error, unasked = run_sequence(mode, tmp_path, faults)
+    report(mode, results)
+    print(f"{mode}: emulator ({emu.get('priority', '?')}) loop gap max {emu.get('loop_gap_max_s', math.nan):.3f} s, "
+          f'{unasked} fault(s) latched unasked')
     if error is not None:
         raise error
+    assert len(results) == len(faults)
     check(mode, results)
 
 

@@ -11,14 +11,15 @@ Asserted: every beta moves less than BETA_BOUND from the injection to the end of
 tracking RMS over WINDOW_S after the resume is within 10 % of the RMS over the same phase one cycle earlier."""
 
 import math
+import os
 import random
 
 import pytest
 
 from wdm_core import batch
 from wdm_core.control import settings_from_params
-from wdm_core.input_guard import HOLD_NONE, InputGuard, guard_config_from_params
-from wdm_core.resume import PHASE_RUN, FaultResume, resume_config_from_params
+from wdm_core.input_guard import HOLD_NONE, HOLD_REJECTED, InputGuard, guard_config_from_params
+from wdm_core.resume import PHASE_RAMP, PHASE_RUN, FaultResume, resume_config_from_params
 from wdm_hw_bridge.config import config_from_params
 from wdm_hw_bridge.emulator.rig import Rig, RigOptions
 from wdm_hw_bridge.mapping import EncoderMap
@@ -160,3 +161,60 @@ def test_without_the_rollback_a_freeze_winds_the_estimates_up():
     moved = max(abs(a - b) for a, b in zip(ev['beta1'], ev['beta0']))
     print(f'freeze without rollback: beta moved {moved:.4f} N*m')
     assert moved > 2 * BETA_BOUND - 0.05   # 2.08 N*m measured
+
+
+@pytest.mark.skipif(os.environ.get('WDM_FAULTS_LONG') != '1', reason='~10 s: WDM_FAULTS_LONG=1 (scripts/fault_suite.sh); '
+                    "the protocol part is in wdm_core's test_core_faults.py")
+def test_an_arm_thrown_out_of_the_plausible_range_holds_safe_and_resumes_once_back():
+    """Issue 10, the arm lost at load 15-22: thrown past the plausible range (theta_max_deg 90) the emulated
+    arm does not come back under the safe phi (it settles at 312 deg, a second rest of the model), so the
+    controller must hold safe for as long as every sample is out of range (never adapting on them); when the
+    arm is back inside the range (put back by hand), the normal resume runs: resume_samples good samples,
+    the ramp, adaptation, and tracking as good as before (the same maneuver phase one cycle earlier)."""
+    files = batch.experiment_files('delta_adaptive')
+    values = batch.merged_params(files, 'adaptive_controller', {'trigger': 'timer'})
+    settings = settings_from_params(values)
+    ctl = settings.make_controller()
+    period = 1.0 / settings.rate_hz
+    guard = InputGuard(guard_config_from_params(values, period, settings.stale_periods))
+    proto = FaultResume(ctl, resume_config_from_params(values, period))
+    rig = Rig(RigOptions(plant='experiment', test_model='delta_wing', theta0=math.radians(15.0)))
+    enc = EncoderMap(2048, 1, rig.counts() - round(math.radians(15.0) * 2048 / (2 * math.pi)))
+    rows, phi, k = [], settings.safe_phi, 0
+    T_LOST = 21.5            # s: the pre window (one cycle before the resume) lies before it
+
+    def run_until(t_end):
+        nonlocal phi, k
+        while k * period < t_end:
+            t = k * period
+            rig.advance(t, phi)
+            theta = enc.angle(rig.counts())
+            code = guard.check(theta, t, t, t)
+            out = proto.hold(t, code) if code != HOLD_NONE else proto.step(t, theta, True)
+            phi = out.result.phi if out.result is not None else settings.safe_phi
+            rows.append((t, theta, out.result.e if out.result is not None else math.nan, out.phase, out.reason,
+                         list(ctl.beta)))
+            k += 1
+
+    run_until(T_LOST)
+    beta_before = list(ctl.beta)
+    rig.plant.theta, rig.plant.theta_dot = math.radians(120.0), 0.0      # thrown over
+    run_until(T_LOST + 4.0)
+    lost = [r for r in rows if T_LOST <= r[0] < T_LOST + 4.0]
+    assert math.degrees(lost[-1][1]) > 300.0                              # it stays lost under the safe phi
+    assert all(r[2] != r[2] for r in lost[1:]) and lost[-1][4] == HOLD_REJECTED   # held safe throughout
+    assert max(abs(a - b) for a, b in zip(lost[-1][5], beta_before)) < 0.5     # no adaptation on them
+    rig.plant.theta, rig.plant.theta_dot = math.radians(15.0), 0.0       # put back by hand
+    run_until(T_LOST + 4.0 + 2.0 + WINDOW_S)
+    back = [r for r in rows if r[0] >= T_LOST + 4.0]
+    first = next(i for i, r in enumerate(back) if r[2] == r[2])
+    assert first <= values['resume_samples'] + 1 and back[first][3] == PHASE_RAMP
+    t_res = next(r[0] for r in back[first:] if r[3] == PHASE_RUN)
+    assert t_res - back[first][0] == pytest.approx(values['resume_ramp_s'], abs=2 * period)
+    post = [r[2] for r in rows if t_res <= r[0] < t_res + WINDOW_S]
+    pre = [r[2] for r in rows if t_res - PERIOD <= r[0] < t_res - PERIOD + WINDOW_S]
+    assert t_res - PERIOD >= 4.0 and t_res - PERIOD + WINDOW_S <= T_LOST
+    print(f'arm out of range for 4 s, held safe {len(lost)} steps; back: control after {first} steps, '
+          f'rms e pre {math.degrees(rms(pre)):.3f} deg, post {math.degrees(rms(post)):.3f} deg')
+    assert all(math.isfinite(e) for e in pre + post)
+    assert rms(post) <= RMS_RATIO * rms(pre)

@@ -7,7 +7,9 @@ on the veth).  The closed loop runs across the link; the encoder-to-command late
 the bridge -> command received back on the bridge's side) is printed; the link is then taken down
 for 1 s: the servo goes safe within the bridge's watchdog time, the controller holds its safe command,
 and every control step recorded before the cut is in the recorder's file; after the link returns the
-controller leaves its safe hold and the bridge receives active commands again.
+controller leaves its safe hold and the bridge receives active commands again, after the resume protocol:
+the estimator restarts (hold_reason 7), the ramp (resume_phase 2), then control; the estimates stay frozen
+from the cut to the end of the ramp (the backlog the link delivers on its return feeds nothing).
 
 Needs root (ip netns); skipped with the reason otherwise.
 """
@@ -239,6 +241,31 @@ def test_closed_loop_across_two_hosts_and_a_1s_link_cut(two_hosts, tmp_path):
     assert seen and seen <= recorded, f'{len(seen - recorded)} commands before the cut missing in wing_cmd.csv'
 
     # after the link returns the controller leaves its safe hold and the bridge gets active commands
-    # (the resume protocol of issue 10 point 3 is someone else's; this is what holds without it)
     assert resumed, 'no active command reached the bridge after the link returned'
     assert any(not math.isnan(r['xi']) for r in state if r['stamp_ns'] > up_ns)
+
+    # the resume protocol (wdm_core/resume.py) ran on link return: the cut (1 s > brief_gap_s) was a fault,
+    # so the estimator restarted on fresh samples (hold_reason 7, collecting good samples), then the ramp
+    # (resume_phase 2), then control with adaptation (resume_phase 0); in that order
+    after = [r for r in state if r['stamp_ns'] > cut_ns]
+    seq = [(int(r['hold_reason']), int(r['resume_phase'])) for r in after]
+    compact = [k for i, k in enumerate(seq) if i == 0 or k != seq[i - 1]]
+    print(f'controller (hold_reason, resume_phase) from the cut on: {compact[:12]}')
+    i_rec = next(i for i, k in enumerate(compact) if k == (7, 1))
+    i_ramp = next(i for i, k in enumerate(compact) if i > i_rec and k == (0, 2))
+    i_run = next(i for i, k in enumerate(compact) if i > i_ramp and k == (0, 0))
+    assert all(k[1] == 1 for k in compact[:i_rec]), compact            # held until the estimator restarted
+    t_run = next(r['stamp_ns'] for r in after if r['stamp_ns'] > up_ns and (r['hold_reason'], r['resume_phase']) == (0, 0))
+    # the estimates are frozen from the cut (after the rollback at the fault, brief_gap_s into it) until the
+    # ramp has ended: the backlog the link delivered on its return never fed adaptation
+    est = recorder_rows(rec_dir / 'estimates.csv')
+    frozen = [r for r in est if cut_ns + 0.3e9 < r['stamp_ns'] < t_run]
+    assert frozen and all(r['adapting'] == 0.0 for r in frozen), 'adapting while cut off or resuming'
+    assert all([r[f'beta{j}'] for j in range(4)] == [frozen[0][f'beta{j}'] for j in range(4)] for r in frozen), \
+        'the estimates moved while the link was cut or before the resume ended'
+    # and no control step used an old sample: every step's sample was fresh (the backlog's were stale)
+    steps = [r for r in state if r['stamp_ns'] > up_ns and not math.isnan(r['xi'])]
+    assert steps and max(r['sample_age'] for r in steps) <= 3.0 * PERIOD + 1e-6
+    print(f'estimates frozen over {(t_run - cut_ns) * 1e-9:.2f} s from the cut to the end of the resume '
+          f'({len(frozen)} estimate messages); first step in control with adaptation {(t_run - up_ns) * 1e-9:.2f} s '
+          f'after the link returned')

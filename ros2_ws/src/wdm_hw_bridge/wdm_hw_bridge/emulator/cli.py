@@ -66,7 +66,25 @@ def build_parser() -> argparse.ArgumentParser:
                     help='the servo hangs on an emulated Pololu Maestro (pty at ROOT/ttyMaestro0) instead')
     ap.add_argument('--maestro-timeout-s', type=float, default=0.5, help="the Maestro's serial timeout setting")
     ap.add_argument('--seed', type=int, default=0)
+    ap.add_argument('--priority', choices=('normal', 'high'), default='normal',
+                    help="'high': run the emulated hardware ahead of the host's other processes (SCHED_FIFO 20, "
+                         "else nice -15, where permitted): a real board or kernel driver samples the encoder "
+                         "whatever the host's load; the state file says what was granted")
     return ap
+
+
+def raise_priority() -> str:
+    """SCHED_FIFO priority 20 for this process, else nice -15; return what was granted (for the state file)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(20))
+        return 'SCHED_FIFO 20'
+    except (OSError, AttributeError) as exc:
+        fifo_error = exc
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, -15)
+        return 'nice -15'
+    except OSError as exc:
+        return f'normal (SCHED_FIFO: {fifo_error}; nice: {exc})'
 
 
 def make_device(args, root: str):
@@ -103,6 +121,7 @@ def _write_atomic(path: str, text: str) -> None:
 
 def main(argv: Optional[List[str]] = None) -> int:
     args = build_parser().parse_args(argv)
+    priority = raise_priority() if args.priority == 'high' else 'normal'
     root = os.path.abspath(args.root or tempfile.mkdtemp(prefix=f'wdm_emu_{args.mode}_'))
     os.makedirs(root, exist_ok=True)
     dev, where = make_device(args, root)
@@ -118,7 +137,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     ctl = os.path.join(root, 'emulator_ctl')
     state_file = os.path.join(root, 'state.json')
     info = dict(where, mode=args.mode, root=root, inclinometer=inclinometer, ctl=ctl, state=state_file,
-                pid=os.getpid())
+                pid=os.getpid(), priority=priority)
     _write_atomic(inclinometer, f'{math.degrees(dev.rig.theta):.4f}\n')
     _write_atomic(os.path.join(root, 'emulator.json'), json.dumps(info, indent=1) + '\n')
     for key, value in info.items():

@@ -108,6 +108,25 @@ def start_emulator(mode, root, env, extra=(), timeout=20.0):
         return proc, json.load(fh)
 
 
+def realtime_permitted(priority=20):
+    """True if this process may start children at SCHED_FIFO ``priority`` (root or an rtprio limit)."""
+    import os
+    import resource
+    if not hasattr(os, 'sched_setscheduler'):
+        return False
+    return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] >= priority
+
+
+def fifo(priority):
+    """A Popen ``preexec_fn`` that runs the child at SCHED_FIFO ``priority`` (1..99): the rig's real-time
+    processes ahead of the host's other work, as a rig computer runs them (ros2_control's thread_priority)."""
+    import os
+
+    def preexec():
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    return preexec
+
+
 def read_state(info):
     """The emulator's state.json (pulse_us, theta_deg, phi_deg, ...), or {} if not written yet."""
     import json
