@@ -24,8 +24,11 @@ cases are skipped with that reason (a 61 Hz loop at normal priority on a loaded 
 
 import math
 import os
+import shutil
 import subprocess
+import tempfile
 import time
+from pathlib import Path
 
 import pytest
 import rclpy
@@ -75,6 +78,10 @@ def rms(values):
 class Loop:
     def __init__(self, mode, root):
         self.mode, self.root = mode, root
+        # the emulated devices, the logs and the record in memory (a real sysfs tree and a pty are): a disk
+        # shared with builds stalls renames and writes for up to a second at its journal commits, which would
+        # stop the emulated hardware; copied to ``root`` in close()
+        self.dir = Path(tempfile.mkdtemp(prefix='wdm_fault_', dir='/dev/shm' if os.path.isdir('/dev/shm') else None))
         self.domain = pick_domain_id()
         env = child_env(self.domain)
         self.procs = []
@@ -93,7 +100,7 @@ class Loop:
         # the emulated hardware ahead of the host's processes (a real board or kernel driver samples whatever
         # the host's load), then the rig's real-time processes (SCHED_FIFO, as on a rig computer shared with
         # other work); the test process, the load and the rest of the host at normal priority
-        self.emu, self.info = start_emulator(mode, str(root), env, ['--plant', 'experiment', '--test-model',
+        self.emu, self.info = start_emulator(mode, str(self.dir), env, ['--plant', 'experiment', '--test-model',
                                                                     'delta_wing', '--theta0-deg', '15.0',
                                                                     '--priority', 'high'], timeout=90.0)
         self.procs.append(self.emu)
@@ -102,16 +109,16 @@ class Loop:
                 '-p', 'max_pitch_rate_deg_s:=3000.0'])
         self.procs.append(subprocess.Popen([executable('hw_bridge'), '--ros-args', *dev, '-p', 'encoder_stale_s:=0.5',
                                             '-p', 'link_timeout_s:=1.0', '-p', 'reconnect_period_s:=0.3'],
-                                           env=env, stdout=open(root / 'bridge.log', 'w'), stderr=subprocess.STDOUT,
+                                           env=env, stdout=open(self.dir / 'bridge.log', 'w'), stderr=subprocess.STDOUT,
                                            preexec_fn=fifo(15)))
         self.procs.append(subprocess.Popen([CONTROLLER, '--ros-args', '--params-file', CONFIGS[1], '--params-file',
                                             CONFIGS[2], '-p', 'trigger:=timer', '-p', 'use_sim_time:=false'],
-                                           env=env, stdout=open(root / 'controller.log', 'w'),
+                                           env=env, stdout=open(self.dir / 'controller.log', 'w'),
                                            stderr=subprocess.STDOUT, preexec_fn=fifo(10)))
         # the record the test judges by: the rig's own recorder, ahead of the host like the rest of the rig
         # (this test process only sequences the faults from what it receives, late or not)
-        self.procs.append(subprocess.Popen([RECORDER, '--ros-args', '-p', f'out_dir:={root / "rec"}'], env=env,
-                                           stdout=open(root / 'recorder.log', 'w'), stderr=subprocess.STDOUT,
+        self.procs.append(subprocess.Popen([RECORDER, '--ros-args', '-p', f'out_dir:={self.dir / "rec"}'], env=env,
+                                           stdout=open(self.dir / 'recorder.log', 'w'), stderr=subprocess.STDOUT,
                                            preexec_fn=fifo(5)))
 
     def _on_diag(self, msg):
@@ -133,7 +140,10 @@ class Loop:
         req = ChangeState.Request()
         req.transition.id = Transition.TRANSITION_CONFIGURE
         assert self.call(ChangeState, 'change_state', req).success
-        assert self.set_zero().success
+        end = time.monotonic() + 15.0
+        while not self.set_zero().success:      # until the bridge has its first fresh sample
+            assert time.monotonic() < end, 'set_zero: no fresh encoder sample'
+            self.until(lambda: False, 0.1)
         req.transition.id = Transition.TRANSITION_ACTIVATE
         assert self.call(ChangeState, 'change_state', req).success
         end = time.monotonic() + 30.0
@@ -164,6 +174,8 @@ class Loop:
     def close(self):
         for proc in [self.procs[2], self.procs[3], self.procs[1], self.procs[0]]:   # controller, recorder, ...
             stop(proc)
+        shutil.copytree(self.dir, self.root, symlinks=True, dirs_exist_ok=True)
+        shutil.rmtree(self.dir, ignore_errors=True)
         with open(self.root / 'states.csv', 'w') as fh:       # for the record (and a failure's diagnosis)
             fh.write('t,theta,theta_d,e,phi_cmd,xi,hold_reason,resume_phase,rejected_samples,sample_age\n')
             t0 = getattr(self, 't0', 0.0)
