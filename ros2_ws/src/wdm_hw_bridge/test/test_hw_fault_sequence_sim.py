@@ -172,7 +172,7 @@ def test_an_arm_thrown_out_of_the_plausible_range_holds_safe_and_resumes_once_ba
     controller must hold safe for as long as every sample is out of range (never adapting on them); when the
     arm is back inside the range (put back by hand), the normal resume runs: resume_samples good samples,
     the ramp, adaptation, and tracking as good as before (the same maneuver phase one cycle earlier)."""
-    files = batch.experiment_files('delta_adaptive')
+    files = catalog.experiment_files('delta_adaptive')
     values = batch.merged_params(files, 'adaptive_controller', {'trigger': 'timer'})
     settings = settings_from_params(values)
     ctl = settings.make_controller()

@@ -8,15 +8,36 @@ mark); the excitation resumes only after resume_samples good samples, blending f
 its signal over resume_ramp_s; the excitation clock keeps running through the hold."""
 
 import math
+import os
+import random
 import subprocess
 import time
+from pathlib import Path
 
 import pytest
 
-from wdm_bags.excitation_signal import Excitation
+from wdm_experiments.excitation_signal import Excitation
 from wdm_ros import topics
 
 pytestmark = pytest.mark.faults
+DOMAIN = int(os.environ.get('WDM_TEST_DOMAIN_ID') or random.randint(100, 200))
+
+
+@pytest.fixture
+def rclpy_context():
+    rclpy = pytest.importorskip('rclpy')
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def excitation_exe():
+    from ament_index_python.packages import get_package_prefix
+    path = Path(get_package_prefix('wdm_experiments')) / 'lib' / 'wdm_experiments' / 'excitation'
+    if not path.exists():
+        pytest.skip(f'{path} not built (colcon build --packages-select wdm_experiments)')
+    return path
 
 T = 0.02            # s between the test's sample stamps
 SAFE_DEG = -3.0     # safe_phi_deg (not 0: a hold is told apart from the signal near its zero crossings)
@@ -24,15 +45,16 @@ RESUME = 5          # resume_samples
 RAMP_S = 0.1        # resume_ramp_s (5 samples)
 
 
-def test_excitation_holds_safe_on_fault_marked_and_implausible_samples(exe, ros_env, rclpy_context, tmp_path):
+def test_excitation_holds_safe_on_fault_marked_and_implausible_samples(rclpy_context, tmp_path):
     from rclpy.executors import SingleThreadedExecutor
     from wdm_msgs.msg import EncoderReading, WingCommand
 
     node_proc = subprocess.Popen(
-        [str(exe('excitation')), '--ros-args', '-p', 'trigger:=sample', '-p', 'duration_s:=20.0',
+        [str(excitation_exe()), '--ros-args', '-p', 'trigger:=sample', '-p', 'duration_s:=20.0',
          '-p', 'ramp_s:=0.0', '-p', f'safe_phi_deg:={SAFE_DEG}', '-p', f'resume_samples:={RESUME}',
          '-p', f'resume_ramp_s:={RAMP_S}'],
-        env=ros_env, stdout=open(tmp_path / 'excitation.log', 'w'), stderr=subprocess.STDOUT)
+        env=dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), PYTHONUNBUFFERED='1'),
+        stdout=open(tmp_path / 'excitation.log', 'w'), stderr=subprocess.STDOUT)
     node = None
     try:
         import rclpy
