@@ -37,6 +37,7 @@ from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
+
 from wdm_msgs.msg import ControllerState, ParameterEstimates
 from wdm_core.input_guard import HOLD_SOURCE_FAULT
 from wdm_msgs.srv import SetZero
@@ -47,7 +48,8 @@ from wdm_hw_bridge.emulator.harness import (child_env, executable, fifo, pick_do
 
 PERIOD = 16.7          # s, one maneuver
 WINDOW_S = 8.0         # s, tracking windows compared
-BETA_BOUND = 1.0       # N*m: any beta, injection -> end of the resume (includes rolling back fault_rollback_s of normal learning)
+# N*m: any beta, injection -> end of the resume (includes rolling back fault_rollback_s of normal learning)
+BETA_BOUND = 1.0
 RMS_RATIO = 1.10       # post-fault RMS at most 10 % above the pre-fault RMS
 FIRST_FAULT_T = 24.7   # s of controller time: mid-maneuver of cycle 1 (tau = 8 s), the arm moving
 SPACING = 18.2         # s between faults (a cycle + 1.5 s: each pre-fault window lies after the last resume)
@@ -56,7 +58,6 @@ LONG = os.environ.get('WDM_FAULTS_LONG') == '1'
 try:
     CONTROLLER = executable('adaptive_controller', 'wdm_controller')
     RECORDER = executable('state_recorder', 'wdm_controller')
-    from wdm_core import batch
     from wdm_experiments import catalog
     CONFIGS = catalog.experiment_files('delta_adaptive')
 except Exception:   # noqa: BLE001 - the controller package is someone else's
