@@ -239,7 +239,7 @@ def test_command_gate_holds_the_open_loop_source_on_bad_or_stale_samples_and_ble
     for bad, code in ((math.nan, HOLD_REJECTED), (0.1, HOLD_SOURCE_FAULT)):
         assert gate.sample(bad, k * T, k * T, k * T, fault=code == HOLD_SOURCE_FAULT) == code
         assert gate.command(k * T, phi, safe, k * T, k * T) == (safe, code)
-        for j in range(4):                                                      # 4 good ones: still holding
+        for _ in range(4):                                                      # 4 good ones: still holding
             k += 1
             assert gate.sample(0.1, k * T, k * T, k * T) == HOLD_NONE
             assert gate.command(k * T, phi, safe, k * T, k * T) == (safe, code)

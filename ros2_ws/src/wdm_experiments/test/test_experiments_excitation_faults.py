@@ -15,8 +15,8 @@ import time
 from pathlib import Path
 
 import pytest
-
 from wdm_experiments.excitation_signal import Excitation
+
 from wdm_ros import topics
 
 pytestmark = pytest.mark.faults
@@ -47,6 +47,7 @@ RAMP_S = 0.1        # resume_ramp_s (5 samples)
 
 def test_excitation_holds_safe_on_fault_marked_and_implausible_samples(rclpy_context, tmp_path):
     from rclpy.executors import SingleThreadedExecutor
+
     from wdm_msgs.msg import EncoderReading, WingCommand
 
     node_proc = subprocess.Popen(

@@ -17,8 +17,8 @@ from rclpy.task import Future
 
 from wdm_core.control import PARAM_DEFAULTS
 from wdm_core.errors import ConfigError
-from wdm_core.input_guard import GUARD_PARAM_DEFAULTS as G, HOLD_NAMES, HOLD_NONE, CommandGate, InputGuard, \
-    guard_config_from_params
+from wdm_core.input_guard import GUARD_PARAM_DEFAULTS as G
+from wdm_core.input_guard import HOLD_NAMES, HOLD_NONE, CommandGate, InputGuard, guard_config_from_params
 from wdm_experiments.excitation_signal import Excitation
 from wdm_msgs.msg import EncoderReading, WingCommand
 from wdm_ros.params import ParamSpec, declare_params

@@ -16,7 +16,8 @@ the same code, simulated time) and the controller's DDS attacks.
 Under load by design: the emulator is the rig's hardware and runs ahead of the host (SCHED_FIFO 20: a board
 or a kernel driver samples whatever the host does); the bridge and the controller run as a rig computer
 shared with other work must run them (SCHED_FIFO 15 and 10), the recorder (5), the operator sequencing the
-faults (this test process, 5); the load processes and the rest of the machine at normal priority.  The test decides by the clock and judges by the stamps, so its own
+faults (this test process, 5); the load processes and the rest of the machine at normal priority.  The test
+decides by the clock and judges by the stamps, so its own
 delay in receiving the states changes nothing; brief stale holds of the loaded machine (no rollback, the
 protocol's brief gaps) stay in both windows alike and are counted in the report.  Without SCHED_FIFO the
 cases are skipped with that reason (a 61 Hz loop at normal priority on a loaded host holds safe by design).
@@ -38,13 +39,21 @@ from lifecycle_msgs.srv import ChangeState
 from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
 
-from wdm_msgs.msg import ControllerState, ParameterEstimates
 from wdm_core.input_guard import HOLD_SOURCE_FAULT
+from wdm_hw_bridge.emulator.harness import (
+    child_env,
+    executable,
+    fifo,
+    pick_domain_id,
+    read_state,
+    realtime_permitted,
+    request_fault,
+    start_emulator,
+    stop,
+)
+from wdm_msgs.msg import ControllerState, ParameterEstimates
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
-
-from wdm_hw_bridge.emulator.harness import (child_env, executable, fifo, pick_domain_id, read_state,
-                                            realtime_permitted, request_fault, start_emulator, stop)
 
 PERIOD = 16.7          # s, one maneuver
 WINDOW_S = 8.0         # s, tracking windows compared
@@ -294,12 +303,15 @@ def run_sequence(mode, root, faults):
 
 def report(mode, results):
     for r in results:
-        print(f"\n{mode} {r['fault']}: injected t={r['t_inject']:.2f} s, fault to safe {(r['t_hold'] - r['t_inject']) * 1e3:.0f} ms, "
+        print(f"\n{mode} {r['fault']}: injected t={r['t_inject']:.2f} s, "
+              f"fault to safe {(r['t_hold'] - r['t_inject']) * 1e3:.0f} ms, "
               f"resumed {(r['t_resume'] - r['t_reset']) * 1e3:.0f} ms after reset_estop; beta moved "
-              f"{r['beta_moved']:.4f} N*m (peak {r['beta_peak']:.4f}); adapting steps in the hold {r['adapting_in_hold']}; "
-              f"rms e pre {math.degrees(r['pre_rms']):.3f} deg ({r['n_pre']} steps), post {math.degrees(r['post_rms']):.3f} deg "
-              f"({r['n_post']} steps), ratio {r['post_rms'] / r['pre_rms']:.3f}, brief holds in the windows "
-              f"{r['held_in_windows']}", flush=True)
+              f"{r['beta_moved']:.4f} N*m (peak {r['beta_peak']:.4f}); "
+              f"adapting steps in the hold {r['adapting_in_hold']}; "
+              f"rms e pre {math.degrees(r['pre_rms']):.3f} deg ({r['n_pre']} steps), "
+              f"post {math.degrees(r['post_rms']):.3f} deg ({r['n_post']} steps), "
+              f"ratio {r['post_rms'] / r['pre_rms']:.3f}, brief holds in the windows {r['held_in_windows']}",
+              flush=True)
 
 
 def check(mode, results):

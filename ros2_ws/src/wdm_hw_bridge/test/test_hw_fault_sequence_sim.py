@@ -168,7 +168,8 @@ def test_without_the_rollback_a_freeze_winds_the_estimates_up():
     assert moved > 2 * BETA_BOUND - 0.05   # 2.08 N*m measured
 
 
-@pytest.mark.skipif(os.environ.get('WDM_FAULTS_LONG') != '1', reason='~10 s: WDM_FAULTS_LONG=1 (scripts/fault_suite.sh); '
+@pytest.mark.skipif(os.environ.get('WDM_FAULTS_LONG') != '1',
+                    reason='~10 s: WDM_FAULTS_LONG=1 (scripts/fault_suite.sh); '
                     "the protocol part is in wdm_core's test_core_faults.py")
 def test_an_arm_thrown_out_of_the_plausible_range_holds_safe_and_resumes_once_back():
     """Issue 10, the arm lost at load 15-22: thrown past the plausible range (theta_max_deg 90) the emulated
@@ -186,7 +187,7 @@ def test_an_arm_thrown_out_of_the_plausible_range_holds_safe_and_resumes_once_ba
     rig = Rig(RigOptions(plant='experiment', test_model='delta_wing', theta0=math.radians(15.0)))
     enc = EncoderMap(2048, 1, rig.counts() - round(math.radians(15.0) * 2048 / (2 * math.pi)))
     rows, phi, k = [], settings.safe_phi, 0
-    T_LOST = 21.5            # s: the pre window (one cycle before the resume) lies before it
+    t_lost = 21.5            # s: the pre window (one cycle before the resume) lies before it
 
     def run_until(t_end):
         nonlocal phi, k
@@ -201,24 +202,24 @@ def test_an_arm_thrown_out_of_the_plausible_range_holds_safe_and_resumes_once_ba
                          list(ctl.beta)))
             k += 1
 
-    run_until(T_LOST)
+    run_until(t_lost)
     beta_before = list(ctl.beta)
     rig.plant.theta, rig.plant.theta_dot = math.radians(120.0), 0.0      # thrown over
-    run_until(T_LOST + 4.0)
-    lost = [r for r in rows if T_LOST <= r[0] < T_LOST + 4.0]
+    run_until(t_lost + 4.0)
+    lost = [r for r in rows if t_lost <= r[0] < t_lost + 4.0]
     assert math.degrees(lost[-1][1]) > 300.0                              # it stays lost under the safe phi
     assert all(r[2] != r[2] for r in lost[1:]) and lost[-1][4] == HOLD_REJECTED   # held safe throughout
     assert max(abs(a - b) for a, b in zip(lost[-1][5], beta_before)) < 0.5     # no adaptation on them
     rig.plant.theta, rig.plant.theta_dot = math.radians(15.0), 0.0       # put back by hand
-    run_until(T_LOST + 4.0 + 2.0 + WINDOW_S)
-    back = [r for r in rows if r[0] >= T_LOST + 4.0]
+    run_until(t_lost + 4.0 + 2.0 + WINDOW_S)
+    back = [r for r in rows if r[0] >= t_lost + 4.0]
     first = next(i for i, r in enumerate(back) if r[2] == r[2])
     assert first <= values['resume_samples'] + 1 and back[first][3] == PHASE_RAMP
     t_res = next(r[0] for r in back[first:] if r[3] == PHASE_RUN)
     assert t_res - back[first][0] == pytest.approx(values['resume_ramp_s'], abs=2 * period)
     post = [r[2] for r in rows if t_res <= r[0] < t_res + WINDOW_S]
     pre = [r[2] for r in rows if t_res - PERIOD <= r[0] < t_res - PERIOD + WINDOW_S]
-    assert t_res - PERIOD >= 4.0 and t_res - PERIOD + WINDOW_S <= T_LOST
+    assert t_res - PERIOD >= 4.0 and t_res - PERIOD + WINDOW_S <= t_lost
     print(f'arm out of range for 4 s, held safe {len(lost)} steps; back: control after {first} steps, '
           f'rms e pre {math.degrees(rms(pre)):.3f} deg, post {math.degrees(rms(post)):.3f} deg')
     assert all(math.isfinite(e) for e in pre + post)

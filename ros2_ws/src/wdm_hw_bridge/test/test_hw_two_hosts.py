@@ -252,9 +252,10 @@ def test_closed_loop_across_two_hosts_and_a_1s_link_cut(two_hosts, tmp_path):
     print(f'controller (hold_reason, resume_phase) from the cut on: {compact[:12]}')
     i_rec = next(i for i, k in enumerate(compact) if k == (7, 1))
     i_ramp = next(i for i, k in enumerate(compact) if i > i_rec and k == (0, 2))
-    i_run = next(i for i, k in enumerate(compact) if i > i_ramp and k == (0, 0))
+    assert any(k == (0, 0) for k in compact[i_ramp:]), compact        # then control with adaptation
     assert all(k[1] == 1 for k in compact[:i_rec]), compact            # held until the estimator restarted
-    t_run = next(r['stamp_ns'] for r in after if r['stamp_ns'] > up_ns and (r['hold_reason'], r['resume_phase']) == (0, 0))
+    t_run = next(r['stamp_ns'] for r in after
+                 if r['stamp_ns'] > up_ns and (r['hold_reason'], r['resume_phase']) == (0, 0))
     # the estimates are frozen from the cut (after the rollback at the fault, brief_gap_s into it) until the
     # ramp has ended: the backlog the link delivered on its return never fed adaptation
     est = recorder_rows(rec_dir / 'estimates.csv')
