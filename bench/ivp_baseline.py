@@ -15,9 +15,9 @@ from typing import Dict, Tuple
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from wdm_experiments.catalog import experiment_files
 
 from wdm_core import batch
-from wdm_experiments.catalog import experiment_files
 from wdm_core.control import settings_from_params
 from wdm_core.encoder import angle_to_counts, counts_to_angle
 from wdm_core.model import pitch_acceleration

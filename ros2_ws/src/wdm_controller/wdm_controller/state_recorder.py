@@ -2,8 +2,9 @@
 
 Parameter ``out_dir`` (required): writes controller_state.csv, estimates.csv, wing_cmd.csv there, one row
 per message, stamps in ns.  Announces its subscriptions' match state on /wdm/ready (wdm_ros.readiness), so
-that a lockstep controller listing it in ready_wait_for publishes no step before it listens.  Used by scripts/experiment.sh for the per-cycle summary (the bag from
-wdm_bags' record holds everything; these CSVs are a plain-text companion).
+that a lockstep controller listing it in ready_wait_for publishes no step before it listens.  Used by
+scripts/experiment.sh for the per-cycle summary (the bag from wdm_bags' record holds everything; these
+CSVs are a plain-text companion).
 """
 import csv
 import os
@@ -11,9 +12,9 @@ import sys
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from wdm_msgs.msg import ControllerState, ParameterEstimates, WingCommand
 
 from wdm_core.errors import ConfigError
+from wdm_msgs.msg import ControllerState, ParameterEstimates, WingCommand
 from wdm_ros import topics
 from wdm_core.schema import Param, Schema
 from wdm_ros.params import SchemaParams
@@ -22,7 +23,7 @@ from wdm_ros.run import run_node
 from wdm_ros.time import stamp_to_ns
 
 STATE_FIELDS = ('theta_d', 'theta_d_dot', 'theta_d_ddot', 'theta', 'theta_dot', 'theta_ddot', 'e', 'e_dot', 'e1',
-                'xi', 'phi_cmd', 'maneuver_cycle', 'sample_age')
+                'xi', 'phi_cmd', 'maneuver_cycle', 'sample_age', 'rejected_samples', 'hold_reason', 'resume_phase')
 
 
 #: The state_recorder node's parameter (wdm_core.schema).

@@ -4,11 +4,10 @@ import math
 from pathlib import Path
 
 import pytest
-
-from wdm_core import batch
-
 from wdm_experiments import batch_cli
 from wdm_experiments.catalog import experiment_files  # the experiments' params files (test input)
+
+from wdm_core import batch
 
 
 def _values(name, **ctl):
@@ -63,10 +62,12 @@ def test_cli_writes_results(tmp_path, capsys):
 def test_summarize_recording_matches_the_run_it_recorded(tmp_path):
     """The per-cycle summary of a recording (state_recorder's CSV layout) equals the batch runner's own."""
     import csv as _csv
+
     from wdm_core import batch as _batch
     cfg = Path(__file__).resolve().parents[2] / 'wdm_controller' / 'config'
     plant_cfg = Path(__file__).resolve().parents[2] / 'wdm_plant_sim' / 'config' / 'plant_sim.yaml'
-    files = [str(plant_cfg), str(cfg / 'adaptive_controller.yaml'), str(cfg.parents[1] / 'wdm_experiments' / 'config' / 'delta_adaptive.yaml')]
+    files = [str(plant_cfg), str(cfg / 'adaptive_controller.yaml'),
+             str(cfg.parents[1] / 'wdm_experiments' / 'config' / 'delta_adaptive.yaml')]
     res = _batch.run(_batch.merged_params(files, 'plant_sim'),
                      _batch.merged_params(files, 'adaptive_controller'), duration=2 * 16.7)
     with open(tmp_path / 'controller_state.csv', 'w', newline='') as fh:

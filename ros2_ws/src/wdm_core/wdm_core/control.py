@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any, Mapping, Optional
+from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 from wdm_core import adaptation, input_guard, model, resume, servo_comp
@@ -74,7 +74,8 @@ def spr_report(kp: float, kd: float, ke: float) -> SprReport:
     for name, value in values.items():
         if not math.isfinite(value) or value <= 0.0:
             return SprReport(kp, kd, ke, False, False, math.nan,
-                             f'{name} = {value!r} must be > 0 (s^2 + kd s + kp Hurwitz, zero -ke in the left half plane)')
+                             f'{name} = {value!r} must be > 0 '
+                             '(s^2 + kd s + kp Hurwitz, zero -ke in the left half plane)')
     margin = kd - ke
     if margin < 0.0:
         return SprReport(kp, kd, ke, False, False, margin,
@@ -129,7 +130,7 @@ class StepResult:
     phi: float              # sent to the servo (saturated)
     saturated: bool
     m_a2: float             # N*m/rad
-    beta: tuple[float, float, float, float]     # after this step's update
+    beta: tuple[float, ...]     # after this step's update (one per basis function)
     inertia_ratio: float
     inertia: float          # kg*m^2
     adapting: bool
@@ -139,7 +140,7 @@ class StepResult:
 
 
 def control_law(theta: float, theta_dot: float, theta_d: float, theta_d_dot: float, theta_d_ddot: float,
-                beta: tuple[float, ...], inertia: float, kp: float, kd: float, known: PlantParams,
+                beta: Sequence[float], inertia: float, kp: float, kd: float, known: PlantParams,
                 pd_form: str = 'inertia_scaled') -> tuple[float, float, tuple[float, float, float, float]]:
     """xi (N*m), M_a2 (N*m/rad) and F for the state (rad, rad/s), reference (rad, rad/s, rad/s^2),
     estimates beta (N*m) and inertia J_bar (kg*m^2), with the known terms ``known`` (Table 2)."""
@@ -181,10 +182,13 @@ class AdaptiveController:
         if config.servo_compensation:
             self.servo_model = servo_comp.ServoModel([config.comp_servo_time_constant_s], [config.comp_servo_rate],
                                                      [config.phi_min], [config.phi_max], config.period)
+        self.start_note = ''   # how the estimates started (ControllerConfig.make_controller)
         self._last_t = math.nan
         self._next_trajectory: Optional[Trajectory] = None   # a live preset change, due at the next maneuver
         self._cycle = -1                                      # maneuver index of the last step
         if config.adaptation_law == 'prediction_error':
+            if config.pe is None:
+                raise ConfigError('adaptation_law', "'prediction_error' needs its pe_* settings (ControllerConfig.pe)")
             self.law = adaptation.PredictionErrorLaw(config.pe, [self.beta], [self.inertia_ratio], self.j_nom)
             self._sync_from_law()
 
@@ -221,6 +225,7 @@ class AdaptiveController:
             self._sync_from_law()
 
     def _sync_from_law(self) -> None:
+        assert self.law is not None   # called only with a law from wdm_core.adaptation
         self.beta = [float(b) for b in self.law.beta[0]]
         self.inertia_ratio = float(self.law.inertia_ratio[0])
 
@@ -230,7 +235,10 @@ class AdaptiveController:
                 'inertia': float(self.inertia_ratio * self.j_nom), 'j_nom': float(self.j_nom)}
 
     def excitation(self) -> dict[str, float]:
-        """The prediction-error law's prediction_error_rms (N*m), covariance_trace, covariance_min_eig (NaN otherwise)."""
+        """The prediction-error law's prediction_error_rms (N*m), covariance_trace, covariance_min_eig.
+
+        NaN for each when the law is not prediction_error.
+        """
         if self.law is None:
             return {'prediction_error_rms': math.nan, 'covariance_trace': math.nan, 'covariance_min_eig': math.nan}
         rms, trace, min_eig = (float(x[0]) for x in self.law.excitation())
@@ -294,6 +302,7 @@ class AdaptiveController:
     def _law_step(self, t: float, theta: float, theta_dot: float, xi_applied: float,
                   f: tuple[float, ...]) -> bool:
         """Step of a law from wdm_core.adaptation (xi_applied: M_a2 times the clipped phi, N*m); True if it updated."""
+        assert self.law is not None   # called only with a law from wdm_core.adaptation
         if not (t - self._last_t <= 1.5 * self.config.period):
             self.law.restart_filter()     # first step, or a gap in the samples: no stale filter history
         self._last_t = t
@@ -328,7 +337,8 @@ def check_estimates(config: ControllerConfig, beta: list[float], ratio: float, s
         raise ConfigError(source, f'beta must be {N_BETA} finite numbers within +-{BETA_LIMIT:g} N*m '
                           f'(the range of beta0), got {beta}')
     if not (math.isfinite(ratio) and lo <= ratio <= hi):
-        raise ConfigError(source, f'inertia_ratio must be in [{lo:g}, {hi:g}] (the range of inertia_ratio0), got {ratio}')
+        raise ConfigError(source,
+                          f'inertia_ratio must be in [{lo:g}, {hi:g}] (the range of inertia_ratio0), got {ratio}')
     if config.projection and (any(abs(b) > config.beta_bound for b in beta)
                               or not config.inertia_ratio_min <= ratio <= config.inertia_ratio_max):
         raise ConfigError(source, f'with projection on, |beta_i| <= beta_bound ({config.beta_bound:g} N*m) and '

@@ -80,7 +80,7 @@ class VecResult:
 def _case_row(case: CaseSpec, seed: int) -> np.ndarray:
     """The kernel's per-case parameter row (vec_kernel index names)."""
     from wdm_core.plant import Plant
-    K = vec_kernel
+    K = vec_kernel  # noqa: N806 (the kernel's index table, used as a namespace of constants)
     row = np.zeros(K.NC)
     pm, cfg, sv = case.plant.plant_model, case.controller, case.plant.servo
     p, tm = pm.p, pm.test_model
@@ -130,7 +130,7 @@ def simulate(cases: Sequence[CaseSpec], cycles: float, integration_rate_hz: Opti
     Turbulence and jitter come from numpy's generator seeded per case with seed + its index
     (statistically as in the core Plant, not the same draws).
     """
-    K = vec_kernel
+    K = vec_kernel  # noqa: N806 (the kernel's index table, used as a namespace of constants)
     n = len(cases)
     c0 = cases[0]
     ctl0 = c0.controller

@@ -7,11 +7,14 @@ Units: rad, s, Hz.  :data:`SCHEMA`: the excitation node's parameters (one declar
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Tuple
 
 from wdm_core.errors import ConfigError
+from wdm_core.control import SCHEMA as _CONTROLLER
 from wdm_core.schema import Param, Schema
+
+_CTL = _CONTROLLER.by_name
 
 #: The excitation node's parameters (wdm_core.schema; all read-only).
 SCHEMA = Schema('excitation', (
@@ -29,7 +32,18 @@ SCHEMA = Schema('excitation', (
     Param('ready_wait_for', '', 'comma-separated node names (e.g. plant_sim,state_recorder,wdm_bag_recorder) whose '
           '/wdm/ready announcement the first command waits for, /wdm/wing_cmd matched in both directions '
           '(wdm_ros.readiness); empty = only min_subscribers'),
-), checks=(lambda s: excitation(s).validate(),), settings_name='ExcitationSettings')
+    # the controller's input guard (wdm_core/input_guard.py): the same declarations, the excitation's ranges
+    replace(_CTL['safe_phi_deg'], description='phi held while an encoder sample is rejected, marked fault by '
+            'its source or (timer) not fresh', min=-45.0, max=45.0),
+    replace(_CTL['stale_periods'], description='trigger timer: the newest good sample older than this many '
+            'periods of rate_hz holds safe_phi_deg'),
+    _CTL['theta_min_deg'], _CTL['theta_max_deg'], _CTL['max_theta_rate_deg_s'], _CTL['max_future_s'],
+    replace(_CTL['resume_samples'], description='after a hold: consecutive good samples before the excitation '
+            'resumes', min=1),
+    replace(_CTL['resume_ramp_s'], description='after a hold: blend from safe_phi_deg back onto the excitation '
+            'over this time'),
+), checks=(lambda s: excitation(s).validate(),), settings_name='ExcitationSettings',
+   namespace={'period': property(lambda self: 1.0 / self.rate_hz, doc='Command period 1/rate_hz, s.')})
 
 
 def excitation(s) -> 'Excitation':

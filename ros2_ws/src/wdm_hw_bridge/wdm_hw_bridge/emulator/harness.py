@@ -3,9 +3,9 @@
 import threading
 import time
 
+from ..mapping import ServoMap
 from .faults import Faults
 from .rig import Rig, RigOptions
-from ..mapping import ServoMap
 
 SERVO = ServoMap(1500.0, 636.62, 1000.0, 2000.0)
 
@@ -67,6 +67,7 @@ def faults():
 def executable(name, package='wdm_hw_bridge'):
     """Path of an installed console script: <prefix>/lib/<package>/<name>."""
     import os
+
     from ament_index_python.packages import get_package_prefix
     path = os.path.join(get_package_prefix(package), 'lib', package, name)
     if not os.path.exists(path):
@@ -106,6 +107,25 @@ def start_emulator(mode, root, env, extra=(), timeout=20.0):
         time.sleep(0.05)
     with open(info_path) as fh:
         return proc, json.load(fh)
+
+
+def realtime_permitted(priority=20):
+    """True if this process may start children at SCHED_FIFO ``priority`` (root or an rtprio limit)."""
+    import os
+    import resource
+    if not hasattr(os, 'sched_setscheduler'):
+        return False
+    return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] >= priority
+
+
+def fifo(priority):
+    """A Popen ``preexec_fn`` that runs the child at SCHED_FIFO ``priority`` (1..99): the rig's real-time
+    processes ahead of the host's other work, as a rig computer runs them (ros2_control's thread_priority)."""
+    import os
+
+    def preexec():
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    return preexec
 
 
 def read_state(info):
