@@ -22,7 +22,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / 'README.md'
-for _pkg in ('wdm_core', 'wdm_hw_bridge', 'wdm_bags', 'wdm_experiments', 'wdm_foxglove'):   # without the ROS environment
+# without the ROS environment: the packages' sources
+for _pkg in ('wdm_core', 'wdm_hw_bridge', 'wdm_bags', 'wdm_experiments', 'wdm_foxglove'):
     if str(ROOT / 'ros2_ws' / 'src' / _pkg) not in sys.path:
         sys.path.append(str(ROOT / 'ros2_ws' / 'src' / _pkg))
 

@@ -26,6 +26,7 @@ pytestmark = pytest.mark.skipif(not CTL_EXE.exists(), reason='build wdm_controll
 def rig():
     """The controller process (trigger 'sample') and a test node publishing samples and reading its topics."""
     import rclpy
+
     from wdm_msgs.msg import ControllerState, EncoderReading, ParameterEstimates
     from wdm_ros import topics
     from wdm_ros.time import stamp_to_ns
@@ -90,6 +91,7 @@ def rig():
 def test_live_parameters_take_effect_at_the_next_step_and_others_are_refused(rig):
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
+
     from wdm_core.trajectory import Trajectory
     node, step, spin_until, k0 = rig
     client = AsyncParameterClient(node, 'adaptive_controller')
@@ -103,7 +105,7 @@ def test_live_parameters_take_effect_at_the_next_step_and_others_are_refused(rig
         result = call(client.set_parameters([Parameter(name, value=value)])).results[0]
         return result.successful, result.reason
 
-    T = T_STEP
+    T = T_STEP   # noqa: N806 - the paper's symbol for the period
     steps = [step((k0 + k) * T) for k in range(6)]
     st, est = steps[-1]
     assert st.e1 == pytest.approx(st.e_dot + 8.0 * st.e, abs=1e-12)          # ke = 8 from the params file

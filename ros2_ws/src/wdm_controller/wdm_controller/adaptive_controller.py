@@ -19,15 +19,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool, Trigger
-from wdm_msgs.msg import ControllerState, EncoderReading, ParameterEstimates, WingCommand
-from wdm_msgs.srv import SaveEstimates
 
 from wdm_controller.deadline_loop import DeadlineLoop
 from wdm_core.control import SCHEMA
-from wdm_core.controller_loop import (ARRAY_LABELS, LOG_PHASE_INFO, LOG_PHASE_WARN, RESEND, ControllerLoop,
-                                      Output)
+from wdm_core.controller_loop import ARRAY_LABELS, LOG_PHASE_INFO, LOG_PHASE_WARN, RESEND, ControllerLoop, Output
 from wdm_core.errors import ConfigError
 from wdm_core.input_guard import HOLD_STEP_ERROR
+from wdm_msgs.msg import ControllerState, EncoderReading, ParameterEstimates, WingCommand
+from wdm_msgs.srv import SaveEstimates
 from wdm_ros import topics
 from wdm_ros.params import SchemaParams
 from wdm_ros.readiness import Announcer, ReadyGate, parse_wait_for, wait_all_acked

@@ -14,9 +14,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from wdm_core.errors import ConfigError
+from wdm_core.schema import Param, Schema
 from wdm_msgs.msg import ControllerState, ParameterEstimates, WingCommand
 from wdm_ros import topics
-from wdm_core.schema import Param, Schema
 from wdm_ros.params import SchemaParams
 from wdm_ros.readiness import Announcer
 from wdm_ros.run import run_node

@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from wdm_core.control import (PARAM_DEFAULTS, SCHEMA, ControllerConfig, controller_spr, settings_from_params)
+from wdm_core.control import PARAM_DEFAULTS, SCHEMA, ControllerConfig, controller_spr, settings_from_params
 from wdm_core.controller_loop import ControllerLoop
 from wdm_core.errors import ConfigError
 from wdm_core.trajectory import Trajectory

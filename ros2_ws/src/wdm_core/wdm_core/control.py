@@ -33,6 +33,7 @@ from dataclasses import dataclass, replace
 from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
+
 from wdm_core import adaptation, input_guard, model, resume, servo_comp
 from wdm_core.errors import ConfigError
 from wdm_core.estimator import DEFAULT_CUTOFF_HZ, Estimator
@@ -163,7 +164,7 @@ class AdaptiveController:
     ``step(t, theta)`` takes the encoder angle (rad) at time t (s), one call per sample period.
     """
 
-    def __init__(self, config: ControllerConfig, known_terms: PlantParams,
+    def __init__(self, config: Any, known_terms: PlantParams,
                  trajectory: Optional[Trajectory] = None) -> None:
         config.validate()
         self.config = config
@@ -329,7 +330,7 @@ class AdaptiveController:
             self.inertia_ratio = 1e-3
 
 
-def check_estimates(config: ControllerConfig, beta: list[float], ratio: float, source: str = 'estimates') -> None:
+def check_estimates(config: Any, beta: list[float], ratio: float, source: str = 'estimates') -> None:
     """ConfigError(source) unless beta (N*m, 4 values) and the inertia ratio lie in the parameters' ranges:
     |beta_i| <= BETA_LIMIT, ratio in INERTIA_RATIO_RANGE, and with projection on, inside its bounds too."""
     lo, hi = INERTIA_RATIO_RANGE
@@ -346,7 +347,7 @@ def check_estimates(config: ControllerConfig, beta: list[float], ratio: float, s
                           f'got {beta}, {ratio}')
 
 
-def with_overrides(config: ControllerConfig, **changes: Any) -> ControllerConfig:
+def with_overrides(config: Any, **changes: Any) -> Any:
     """A copy of config with fields changed (SI units)."""
     return replace(config, **changes)
 
@@ -469,7 +470,7 @@ def _check_settings(s: Any) -> None:
     resume.resume_config(s).validate()
 
 
-def _make_controller(self: Any) -> 'AdaptiveController':
+def _make_controller(self: Any) -> AdaptiveController:
     """A fresh AdaptiveController (known terms loaded, trajectory preset built, warm start applied)."""
     from wdm_core.params import load_plant_params
     try:
@@ -496,7 +497,8 @@ def _pe(self: Any) -> adaptation.PredictionErrorSettings:
     """The prediction-error law's settings (period = 1/rate_hz s)."""
     return adaptation.PredictionErrorSettings(
         period=self.period, filter_lambda=self.pe_filter_lambda, forgetting=self.pe_forgetting,
-        trace_max=self.pe_trace_max, p0=self.pe_p0, p0_inertia_ratio=self.pe_p0_inertia_ratio, noise=self.pe_noise, inertia_ratio_min=self.pe_inertia_ratio_min,
+        trace_max=self.pe_trace_max, p0=self.pe_p0, p0_inertia_ratio=self.pe_p0_inertia_ratio,
+        noise=self.pe_noise, inertia_ratio_min=self.pe_inertia_ratio_min,
         inertia_ratio_max=self.pe_inertia_ratio_max, beta_min=self.pe_beta_min, beta_max=self.pe_beta_max,
         rms_time=self.pe_rms_time_s)
 

@@ -148,7 +148,8 @@ class ControllerLoop:
         self._phase_logged = phase
         name = PHASE_NAMES[self.safety.phase]
         if reason == HOLD_NONE:
-            self._logs.append((LOG_PHASE_INFO, f'phase {name}: controlling' + (', adaptation frozen' * (name == 'ramp'))))
+            frozen = ', adaptation frozen' if name == 'ramp' else ''
+            self._logs.append((LOG_PHASE_INFO, f'phase {name}: controlling{frozen}'))
         else:
             self._logs.append((LOG_PHASE_WARN, f'phase {name}: holding phi = {math.degrees(self.settings.safe_phi):.2f}'
                                f' deg, {HOLD_NAMES[reason]}' + (f' ({detail})' if detail else '')))

@@ -214,7 +214,7 @@ class Schema:
         ns['schema'] = self
         ns.setdefault('__doc__', f'Settings of the {node} node (SI units; generated from its schema in '
                       f'{self._origin()}).')
-        self.settings_type: type = dataclasses.make_dataclass(
+        self.settings_type: Any = dataclasses.make_dataclass(
             settings_name or ''.join(w.capitalize() for w in node.split('_')) + 'Settings',
             [(p.field, Optional[_PY_TYPES[p.kind]] if p.default is None else _PY_TYPES[p.kind],
               dataclasses.field(default=p.to_si(check_value(p, p.default))))

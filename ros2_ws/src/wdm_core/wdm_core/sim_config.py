@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any, Mapping
+from typing import Any
 
 from wdm_core.encoder import count_size
 from wdm_core.errors import ConfigError

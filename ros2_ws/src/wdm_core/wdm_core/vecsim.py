@@ -34,7 +34,7 @@ class CaseSpec:
 
     name: str
     plant: PlantSimConfig
-    controller: ControllerSettings
+    controller: Any                      # ControllerSettings (generated from wdm_core.control.SCHEMA)
     law: str                       # one of LAWS
     servo_compensation: bool = False
 
@@ -113,7 +113,8 @@ def _case_row(case: CaseSpec, seed: int) -> np.ndarray:
         K.J_NOM: cfg.j_nom if cfg.j_nom > 0.0 else load_plant_params(case.controller.known_terms).inertia,
         K.B0: cfg.beta0[0], K.B1: cfg.beta0[1], K.B2: cfg.beta0[2], K.B3: cfg.beta0[3], K.RATIO0: cfg.inertia_ratio0,
         K.LAW: {'gradient': K.LAW_GRADIENT, 'prediction_error': K.LAW_PE, 'oracle': K.LAW_ORACLE}[case.law],
-        K.COMP: float(case.servo_compensation), K.C_TAU: cfg.comp_servo_time_constant_s, K.C_RATE: cfg.comp_servo_rate, K.T_TH0: tp.theta0, K.T_A1: tp.a1, K.T_F1: tp.f1, K.T_A2: tp.a2,
+        K.COMP: float(case.servo_compensation), K.C_TAU: cfg.comp_servo_time_constant_s, K.C_RATE: cfg.comp_servo_rate,
+        K.T_TH0: tp.theta0, K.T_A1: tp.a1, K.T_F1: tp.f1, K.T_A2: tp.a2,
         K.T_F2: tp.f2, K.SEED: float(seed)}
     for i, v in values.items():
         row[i] = v
@@ -158,7 +159,8 @@ def simulate(cases: Sequence[CaseSpec], cycles: float, integration_rate_hz: Opti
                  K.K_MGC: known.mass * known.gravity * known.c, K.K_CS: count_size(c0.plant.counts_per_rev),
                  K.K_RATE: integration_rate_hz if integration_rate_hz is not None else c0.plant.integration_rate_hz,
                  K.K_DUR: duration, K.K_CTL_T: ctl0.period, K.K_LAM: pe0.filter_lambda,
-                 K.K_NOISE: pe0.noise, K.K_FORGET: pe0.forgetting, K.K_TRMAX: pe0.trace_max, K.K_P0: pe0.p0, K.K_P0L: pe0.p0_inertia_ratio,
+                 K.K_NOISE: pe0.noise, K.K_FORGET: pe0.forgetting, K.K_TRMAX: pe0.trace_max, K.K_P0: pe0.p0,
+                 K.K_P0L: pe0.p0_inertia_ratio,
                  K.K_RMS_A: 1.0 - math.exp(-pe0.period / pe0.rms_time)}.items():
         kk[i] = v
     ad, bd = adaptation.filter_matrices(pe0.filter_lambda, pe0.period)

@@ -25,6 +25,7 @@ from wdm_ros.run import run_node
 from wdm_ros.time import from_stamp, stamp_to_ns
 from wdm_ros.topics import ENCODER, WING_CMD, rig_qos
 
+
 class ExcitationNode(SchemaParams, Node):
     """Publishes the excitation; completes done_future at the end."""
 

@@ -10,8 +10,8 @@ import math
 from dataclasses import dataclass, replace
 from typing import Tuple
 
-from wdm_core.errors import ConfigError
 from wdm_core.control import SCHEMA as _CONTROLLER
+from wdm_core.errors import ConfigError
 from wdm_core.schema import Param, Schema
 
 _CTL = _CONTROLLER.by_name

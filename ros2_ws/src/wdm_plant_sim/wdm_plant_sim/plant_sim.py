@@ -19,11 +19,15 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
+from wdm_core.errors import ConfigError
 from wdm_core.sim_config import SCHEMA, build_plant, plant_sim_config, trim_summary
+from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
 from wdm_ros.params import SchemaParams
+from wdm_ros.readiness import Announcer, ReadyGate, parse_wait_for, wait_all_acked
 from wdm_ros.run import run_node
 from wdm_ros.time import ns_to_stamp, stamp_to_ns, to_stamp
 from wdm_ros.topics import CLOCK, ENCODER, WING_ANGLE, WING_CMD, rig_qos
+
 
 class PlantSimNode(SchemaParams, Node):
     """Wires the core Plant to /wdm/wing_cmd, /wdm/encoder, /wdm/wing_angle (and /clock)."""

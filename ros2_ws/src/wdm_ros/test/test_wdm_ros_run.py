@@ -15,8 +15,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from wdm_ros.config_check import check_params_file, check_ros_args, unknown_parameter_error
 from wdm_core.schema import Param, Schema
+from wdm_ros.config_check import check_params_file, check_ros_args, unknown_parameter_error
 from wdm_ros.params import declare
 from wdm_ros.run import spin_until_done
 
