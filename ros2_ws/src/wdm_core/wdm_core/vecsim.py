@@ -16,7 +16,7 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from wdm_core import adaptation, vec_kernel
-from wdm_core.control import ControllerSettings, settings_from_params
+from wdm_core.control import settings_from_params
 from wdm_core.encoder import count_size
 from wdm_core.errors import ConfigError
 from wdm_core.model import PlantModel
