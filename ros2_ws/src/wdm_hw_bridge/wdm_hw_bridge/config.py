@@ -122,3 +122,8 @@ def config_from_params(values: Mapping[str, Any]) -> Any:
     """The validated BridgeConfig for ``{param name: value}`` (YAML spelling, degrees); unknown names
     and invalid values raise ConfigError naming the parameter; missing names take their defaults."""
     return SCHEMA.build(values)
+
+
+def defaults() -> dict[str, Any]:
+    """The parameter defaults as ``{name: value}`` (YAML spelling, degrees): a view of :data:`SCHEMA`."""
+    return SCHEMA.defaults()
