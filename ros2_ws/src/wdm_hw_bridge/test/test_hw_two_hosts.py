@@ -142,8 +142,8 @@ def test_closed_loop_across_two_hosts_and_a_1s_link_cut(two_hosts, tmp_path):
     rec_dir = tmp_path / 'rec'
     probe_out = tmp_path / 'probe.jsonl'
     r = subprocess.run(['ip', 'netns', 'exec', NS[0], 'bash', RUN_EMULATED, 'sysfs', '--root', str(hw),
-                        '--test-model', 'delta_wing', '--detach', '--emulator-arg', '--theta0-deg',
-                        '--emulator-arg', '15', '--',
+                        '--test-model', 'delta_wing', '--detach', '--emulator-arg=--theta0-deg',
+                        '--emulator-arg=15', '--emulator-arg=--priority', '--emulator-arg=high', '--',
                         # the encoder checks relaxed: the Python emulator stalls for > 1 s at times on this
                         # shared machine, and the latched stale/jump fault would end the loop (not under test)
                         '-p', 'max_pitch_rate_deg_s:=100000.0', '-p', 'encoder_stale_s:=2.0',
@@ -250,10 +250,11 @@ def test_closed_loop_across_two_hosts_and_a_1s_link_cut(two_hosts, tmp_path):
     seq = [(int(r['hold_reason']), int(r['resume_phase'])) for r in after]
     compact = [k for i, k in enumerate(seq) if i == 0 or k != seq[i - 1]]
     print(f'controller (hold_reason, resume_phase) from the cut on: {compact[:12]}')
-    i_rec = next(i for i, k in enumerate(compact) if k == (7, 1))
+    i_hold = next(i for i, k in enumerate(compact) if k[1] == 1)     # (the cut may fall in an earlier ramp)
+    i_rec = next(i for i, k in enumerate(compact) if i > i_hold and k == (7, 1))
     i_ramp = next(i for i, k in enumerate(compact) if i > i_rec and k == (0, 2))
     assert any(k == (0, 0) for k in compact[i_ramp:]), compact        # then control with adaptation
-    assert all(k[1] == 1 for k in compact[:i_rec]), compact            # held until the estimator restarted
+    assert all(k[1] == 1 for k in compact[i_hold:i_ramp]), compact     # held until the estimator restarted
     t_run = next(r['stamp_ns'] for r in after
                  if r['stamp_ns'] > up_ns and (r['hold_reason'], r['resume_phase']) == (0, 0))
     # the estimates are frozen from the cut (after the rollback at the fault, brief_gap_s into it) until the
