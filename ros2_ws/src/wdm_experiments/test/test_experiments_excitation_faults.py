@@ -83,8 +83,12 @@ def test_excitation_holds_safe_on_fault_marked_and_implausible_samples(rclpy_con
             stamps.append(ns)
             pub.publish(msg)
             end = time.monotonic() + 10.0                  # in order: wait for the reply to each sample
+            resend = time.monotonic() + 0.3
             while ns not in replies and time.monotonic() < end:
                 ex.spin_once(timeout_sec=0.02)
+                if k == 0 and time.monotonic() > resend:   # its publisher may not have matched us yet:
+                    pub.publish(msg)                       # the first sample again (same stamp, same answer)
+                    resend = time.monotonic() + 0.3
             assert ns in replies, f'no reply to sample {k}; see {tmp_path}/excitation.log'
     finally:
         if node is not None:

@@ -234,8 +234,10 @@ def fault_and_resume(loop, fault, t_inject):
     t_reset = time.time()
     assert loop.until(lambda: any(stamp_s(s) > t_reset and s.hold_reason == 0 and s.resume_phase == 0
                                   for s in loop.states[-5:]), 20.0), f'{fault}: no resume'
+    t_res = next(stamp_s(s) for s in loop.states if stamp_s(s) > t_reset and s.hold_reason == 0
+                 and s.resume_phase == 0)
     loop.until(lambda: time.time() > t_reset + WINDOW_S + 4.0, WINDOW_S + 10.0)   # the post window, recorded
-    return {'fault': fault, 't_inject': t_inj, 't_reset': t_reset}
+    return {'fault': fault, 't_inject': t_inj, 't_reset': t_reset, 't_resume': t_res - loop.t0}
 
 
 def read_record(root):
@@ -283,7 +285,11 @@ def run_sequence(mode, root, faults):
     try:
         loop.start()
         for k, fault in enumerate(faults):
-            events.append(fault_and_resume(loop, fault, FIRST_FAULT_T + k * SPACING))
+            # the next pre window (one cycle before its resume) must start after this resume: inject at least
+            # a cycle after it (a late resume, e.g. a reset_estop retried, shifts the schedule, not the windows)
+            t_at = FIRST_FAULT_T + k * SPACING if not events else max(FIRST_FAULT_T + k * SPACING,
+                                                                      events[-1]['t_resume'] + PERIOD + 0.5)
+            events.append(fault_and_resume(loop, fault, t_at))
     except AssertionError as exc:
         error = exc
     finally:
