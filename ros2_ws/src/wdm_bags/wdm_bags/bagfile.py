@@ -15,9 +15,7 @@ Times are integers in nanoseconds since the Unix epoch throughout.
 """
 
 import heapq
-import json
 import os
-import re
 import struct
 import threading
 import time
@@ -30,8 +28,9 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
-
-from . import yamlout
+from rosbags.interfaces import Nodetype, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2.metadata import dump_qos_v9
+from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
 
 METADATA_VERSION = 9
 ROS_DISTRO = 'jazzy'
@@ -39,58 +38,60 @@ RUN_CONFIG_RECORD = 'wdm_run_config'
 INFINITE_NS = 0x7FFFFFFFFFFFFFFF
 LIBRARY = 'wdm_bags 0.1.0 (mcap python writer)'
 
-# ---------------------------------------------------------------------------------------------
-# QoS profiles, as rosbag2 serializes them (version 9: policy names as strings).
-# ---------------------------------------------------------------------------------------------
-_HISTORY = {0: 'system_default', 1: 'keep_last', 2: 'keep_all', 3: 'unknown'}
-_RELIABILITY = {0: 'system_default', 1: 'reliable', 2: 'best_effort', 3: 'unknown',
-                4: 'best_available'}
-_DURABILITY = {0: 'system_default', 1: 'transient_local', 2: 'volatile', 3: 'unknown',
-               4: 'best_available'}
-_LIVELINESS = {0: 'system_default', 1: 'automatic', 2: 'manual_by_node', 3: 'manual_by_topic',
-               4: 'unknown', 5: 'best_available'}
-_POLICIES = (('history', _HISTORY), ('reliability', _RELIABILITY),
-             ('durability', _DURABILITY), ('liveliness', _LIVELINESS))
-_DURATIONS = ('deadline', 'lifespan', 'liveliness_lease_duration')
+def dump_yaml(value: Any) -> str:
+    """Block-style YAML of nested dicts/lists/scalars, keys in insertion order (rosbag2's order),
+    one line per scalar; no trailing newline.  PyYAML's safe emitter."""
+    return str(yaml.safe_dump(value, sort_keys=False, default_flow_style=False, allow_unicode=True,
+                              width=1 << 30)).rstrip('\n')
 
 
-def duration_dict(ns: int) -> Dict[str, int]:
-    """{'sec', 'nsec'} of a duration given in ns (rmw's infinite = 2**63-1 ns)."""
-    return {'sec': int(ns) // 1_000_000_000, 'nsec': int(ns) % 1_000_000_000}
+# ---------------------------------------------------------------------------------------------
+# QoS profiles, as rosbag2 serializes them (version 9: policy names as strings): rosbags' Qos
+# and its version-9 serialization (rosbags.rosbag2.metadata.dump_qos_v9).
+# ---------------------------------------------------------------------------------------------
+_POLICIES = (('history', QosHistory), ('reliability', QosReliability),
+             ('durability', QosDurability), ('liveliness', QosLiveliness))
+
+
+def _policy(enum: Any, value: int) -> Any:
+    """rmw's enum value as rosbags' enum member (UNKNOWN for a value rmw does not define)."""
+    try:
+        return enum(int(value))
+    except ValueError:
+        return enum.UNKNOWN
+
+
+def _qos_time(ns: int) -> QosTime:
+    """A duration given in ns (rmw's infinite = 2**63-1 ns) as (sec, nsec)."""
+    return QosTime(int(ns) // 1_000_000_000, int(ns) % 1_000_000_000)
 
 
 def make_qos(history: int, depth: int, reliability: int, durability: int,
              deadline_ns: int = INFINITE_NS, lifespan_ns: int = INFINITE_NS,
              liveliness: int = 1, liveliness_lease_ns: int = INFINITE_NS,
              avoid_ros_namespace_conventions: bool = False) -> Dict[str, Any]:
-    """One QoS profile as an ordered dict in rosbag2's layout, from rmw enum values."""
-    return {
-        'history': _HISTORY.get(int(history), 'unknown'),
-        'depth': int(depth),
-        'reliability': _RELIABILITY.get(int(reliability), 'unknown'),
-        'durability': _DURABILITY.get(int(durability), 'unknown'),
-        'deadline': duration_dict(deadline_ns),
-        'lifespan': duration_dict(lifespan_ns),
-        'liveliness': _LIVELINESS.get(int(liveliness), 'unknown'),
-        'liveliness_lease_duration': duration_dict(liveliness_lease_ns),
-        'avoid_ros_namespace_conventions': bool(avoid_ros_namespace_conventions),
-    }
+    """One QoS profile as a dict in rosbag2's version-9 layout, from rmw enum values; durations in ns."""
+    qos = Qos(_policy(QosHistory, history), int(depth), _policy(QosReliability, reliability),
+              _policy(QosDurability, durability), _qos_time(deadline_ns), _qos_time(lifespan_ns),
+              _policy(QosLiveliness, liveliness), _qos_time(liveliness_lease_ns),
+              bool(avoid_ros_namespace_conventions))
+    return dict(dump_qos_v9([qos])[0])
 
 
 def dump_qos(profiles: List[Dict[str, Any]]) -> str:
     """The YAML string rosbag2 stores in the MCAP channel metadata ``offered_qos_profiles``."""
     if not profiles:
         return ''
-    return yamlout.dump(profiles)
+    return dump_yaml(profiles)
 
 
 def normalize_qos(profile: Dict[str, Any]) -> Dict[str, Any]:
     """A profile from any metadata version (int or string policies) in version-9 form."""
     out = dict(profile)
-    for key, names in _POLICIES:
+    for key, enum in _POLICIES:
         value = out.get(key)
         if isinstance(value, int):
-            out[key] = names.get(value, 'unknown')
+            out[key] = _policy(enum, value).name.lower()
     return out
 
 
@@ -135,18 +136,24 @@ def _interface_file(msgtype: str, ext: str) -> Optional[Path]:
     return None
 
 
-_FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
-_PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
-               'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
+def _denormalize(msgtype: str) -> str:
+    """'pkg/msg/Type' -> 'pkg/Type' (how a .msg file and rosbag2's 'MSG:' lines name it)."""
+    pkg, _ns, name = normalize_type(msgtype).split('/')
+    return f'{pkg}/{name}'
 
 
-def _msg_dependencies(text: str, pkg: str) -> List[str]:
+def _msg_dependencies(text: str, msgtype: str) -> List[str]:
+    """The message types a .msg text uses, as 'pkg/Type', sorted (parsed by rosbags' msg parser)."""
+    try:
+        types = get_types_from_msg(text, normalize_type(msgtype))
+    except TypesysError as exc:
+        raise MissingDefinitionError(f'{msgtype}: its .msg does not parse ({exc})') from None
     deps = set()
-    for match in _FIELD_TYPE.finditer(text):
-        name = match.group(1).split('<')[0]
-        if name in _PRIMITIVES:
-            continue
-        deps.add(name if '/' in name else f'{pkg}/{name}')
+    for _consts, fields in types.values():
+        for _field, desc in fields:
+            node = desc[1][0] if desc[0] in (Nodetype.ARRAY, Nodetype.SEQUENCE) else desc
+            if node[0] == Nodetype.NAME:
+                deps.add(_denormalize(node[1]))
     return sorted(deps)
 
 
@@ -159,6 +166,9 @@ def message_definition(msgtype: str) -> Tuple[str, str]:
 
     The type's own .msg text, then for every dependency (depth first, sorted, each once)
     a line of 80 '=' and 'MSG: pkg/Type', then its text.  Raises MissingDefinitionError.
+    The .msg files' text verbatim, comments (the units) and default values included, as rosbag2
+    writes it; rosbags' Typestore.generate_msgdef would regenerate the text without them
+    (test_bags_library.py shows both against a bag rosbag2 recorded).
     """
     seen = set()
 
@@ -167,8 +177,7 @@ def message_definition(msgtype: str) -> Tuple[str, str]:
         if path is None:
             raise MissingDefinitionError(type_name)
         text = path.read_text()
-        pkg = normalize_type(type_name).split('/')[0]
-        for dep in _msg_dependencies(text, pkg):
+        for dep in _msg_dependencies(text, type_name):
             if dep not in seen:
                 seen.add(dep)
                 text += '\n' + '=' * 80 + '\nMSG: ' + dep + '\n' + text_of(dep)
@@ -177,20 +186,19 @@ def message_definition(msgtype: str) -> Tuple[str, str]:
     return 'ros2msg', text_of(msgtype)
 
 
+def type_hash_of_definition(msgtype: str, definition: str) -> str:
+    """'RIHS01_<hex>' of a type from its full ros2msg definition (rosbags' Typestore.hash_rihs01)."""
+    store = get_typestore(Stores.EMPTY)
+    store.register(get_types_from_msg(definition, normalize_type(msgtype)))
+    return str(store.hash_rihs01(normalize_type(msgtype)))
+
+
 def type_hash_from_share(msgtype: str) -> str:
-    """'RIHS01_<hex>' from the interface's installed type description JSON ('' if none)."""
-    path = _interface_file(msgtype, '.json')
-    if path is None:
-        return ''
+    """'RIHS01_<hex>' of an installed interface (its .msg files in AMENT_PREFIX_PATH; '' if none)."""
     try:
-        data = json.loads(path.read_text())
-        wanted = normalize_type(msgtype)
-        for entry in data.get('type_hashes', []):
-            if entry.get('type_name') == wanted:
-                return str(entry.get('hash_string', ''))
-    except (OSError, ValueError):
-        pass
-    return ''
+        return type_hash_of_definition(msgtype, message_definition(msgtype)[1])
+    except (MissingDefinitionError, TypesysError, KeyError):
+        return ''
 
 
 # ---------------------------------------------------------------------------------------------
@@ -249,7 +257,7 @@ def write_metadata_yaml(bag_dir: Path, info: Dict[str, Any]) -> Path:
     """Write ``metadata.yaml`` atomically (tmp file + rename); returns its path."""
     path = Path(bag_dir) / 'metadata.yaml'
     tmp = path.with_suffix('.yaml.tmp')
-    text = 'rosbag2_bagfile_information:\n' + yamlout.dump(info, indent=2) + '\n'
+    text = dump_yaml({'rosbag2_bagfile_information': info}) + '\n'
     with open(tmp, 'w', encoding='utf-8') as handle:
         handle.write(text)
         handle.flush()
@@ -416,7 +424,7 @@ class BagWriter:
             self._join_fsync()
             info = self.metadata()
             self._writer.add_metadata('rosbag2', {
-                'serialized_metadata': yamlout.dump(info)})
+                'serialized_metadata': dump_yaml(info)})
             self._writer.finish()
             self._file.flush()
             if self.fsync:
@@ -833,7 +841,7 @@ def recover_bag(bag_dir: Path, keep_original: bool = False,
         first = start or 0
         files = [(dst.name, first, max(0, end - first), count)]
         info = build_metadata(files, list(topics.values()), custom)
-        writer.add_metadata('rosbag2', {'serialized_metadata': yamlout.dump(info)})
+        writer.add_metadata('rosbag2', {'serialized_metadata': dump_yaml(info)})
         writer.finish()
         handle.flush()
         os.fsync(handle.fileno())
