@@ -28,9 +28,6 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
-from rosbags.interfaces import Nodetype, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2.metadata import dump_qos_v9
-from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
 
 METADATA_VERSION = 9
 ROS_DISTRO = 'jazzy'
@@ -49,8 +46,11 @@ def dump_yaml(value: Any) -> str:
 # QoS profiles, as rosbag2 serializes them (version 9: policy names as strings): rosbags' Qos
 # and its version-9 serialization (rosbags.rosbag2.metadata.dump_qos_v9).
 # ---------------------------------------------------------------------------------------------
-_POLICIES = (('history', QosHistory), ('reliability', QosReliability),
-             ('durability', QosDurability), ('liveliness', QosLiveliness))
+# rosbags is imported where it is used: a bag reader (play) starts without its import time.
+def _policies() -> Tuple[Tuple[str, Any], ...]:
+    from rosbags.interfaces import QosDurability, QosHistory, QosLiveliness, QosReliability
+    return (('history', QosHistory), ('reliability', QosReliability),
+            ('durability', QosDurability), ('liveliness', QosLiveliness))
 
 
 def _policy(enum: Any, value: int) -> Any:
@@ -61,8 +61,9 @@ def _policy(enum: Any, value: int) -> Any:
         return enum.UNKNOWN
 
 
-def _qos_time(ns: int) -> QosTime:
-    """A duration given in ns (rmw's infinite = 2**63-1 ns) as (sec, nsec)."""
+def _qos_time(ns: int) -> Any:
+    """A duration given in ns (rmw's infinite = 2**63-1 ns) as rosbags' QosTime (sec, nsec)."""
+    from rosbags.interfaces import QosTime
     return QosTime(int(ns) // 1_000_000_000, int(ns) % 1_000_000_000)
 
 
@@ -71,6 +72,8 @@ def make_qos(history: int, depth: int, reliability: int, durability: int,
              liveliness: int = 1, liveliness_lease_ns: int = INFINITE_NS,
              avoid_ros_namespace_conventions: bool = False) -> Dict[str, Any]:
     """One QoS profile as a dict in rosbag2's version-9 layout, from rmw enum values; durations in ns."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
+    from rosbags.rosbag2.metadata import dump_qos_v9
     qos = Qos(_policy(QosHistory, history), int(depth), _policy(QosReliability, reliability),
               _policy(QosDurability, durability), _qos_time(deadline_ns), _qos_time(lifespan_ns),
               _policy(QosLiveliness, liveliness), _qos_time(liveliness_lease_ns),
@@ -88,7 +91,7 @@ def dump_qos(profiles: List[Dict[str, Any]]) -> str:
 def normalize_qos(profile: Dict[str, Any]) -> Dict[str, Any]:
     """A profile from any metadata version (int or string policies) in version-9 form."""
     out = dict(profile)
-    for key, enum in _POLICIES:
+    for key, enum in _policies():
         value = out.get(key)
         if isinstance(value, int):
             out[key] = _policy(enum, value).name.lower()
@@ -144,6 +147,8 @@ def _denormalize(msgtype: str) -> str:
 
 def _msg_dependencies(text: str, msgtype: str) -> List[str]:
     """The message types a .msg text uses, as 'pkg/Type', sorted (parsed by rosbags' msg parser)."""
+    from rosbags.interfaces import Nodetype
+    from rosbags.typesys import TypesysError, get_types_from_msg
     try:
         types = get_types_from_msg(text, normalize_type(msgtype))
     except TypesysError as exc:
@@ -188,6 +193,7 @@ def message_definition(msgtype: str) -> Tuple[str, str]:
 
 def type_hash_of_definition(msgtype: str, definition: str) -> str:
     """'RIHS01_<hex>' of a type from its full ros2msg definition (rosbags' Typestore.hash_rihs01)."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
     store = get_typestore(Stores.EMPTY)
     store.register(get_types_from_msg(definition, normalize_type(msgtype)))
     return str(store.hash_rihs01(normalize_type(msgtype)))
@@ -195,6 +201,7 @@ def type_hash_of_definition(msgtype: str, definition: str) -> str:
 
 def type_hash_from_share(msgtype: str) -> str:
     """'RIHS01_<hex>' of an installed interface (its .msg files in AMENT_PREFIX_PATH; '' if none)."""
+    from rosbags.typesys import TypesysError
     try:
         return type_hash_of_definition(msgtype, message_definition(msgtype)[1])
     except (MissingDefinitionError, TypesysError, KeyError):
