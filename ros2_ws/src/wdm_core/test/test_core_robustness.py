@@ -36,9 +36,18 @@ def test_kernel_agrees_with_the_batch_runner(exp, ctl):
     assert res.inertia_ratio[0, 0] == pytest.approx(ref.cycles[0].inertia_ratio, abs=1e-12)
 
 
-def test_steady_state_rule_is_the_batch_runners():
-    assert batch.steady_state([1.0, 0.5, 0.3, 0.3, 0.3], [10, 20, 30, 40, 50]) == (pytest.approx(0.3), 20)
-    assert batch.steady_state([0.3, 0.3], [10, 20]) == (pytest.approx(0.3), 0.0)
+def test_matrix_metrics_are_the_batch_runners():
+    """The matrix's per-cycle RMS/max (the kernel's sums) and steady RMS / time to steady (wdm_core.metrics on
+    the kernel's per-step error) equal the batch runner's for the same case."""
+    pv, cv = _case('delta_adaptive')
+    ref = batch.run(pv, cv, cycles=3, keep_rows=False)
+    res = vecsim.simulate([vecsim.case_from_values('x', pv, cv)], 3)
+    assert np.allclose(res.rms_deg[0], [c.rms_deg for c in ref.cycles], atol=1e-9, rtol=0)
+    assert np.allclose(res.max_deg[0], [c.max_deg for c in ref.cycles], atol=1e-9, rtol=0)
+    steady, t_ss = ref.steady_state()
+    m = robustness.case_metrics(res, 0)
+    assert m['steady_rms_deg'] == pytest.approx(steady, abs=1e-9)
+    assert m['time_to_steady_s'] == pytest.approx(t_ss, abs=1e-9)
 
 
 def test_divergence_is_detected():

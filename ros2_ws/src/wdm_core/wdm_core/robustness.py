@@ -8,8 +8,8 @@ delta_high_rate, delta_large_high_rate, f18_adaptive; with the second model set 
 delta_wing_b / f18_b instead) on a plant variant, run by the compiled kernel (wdm_core.vec_kernel, the
 batch runner's loop, checked against it) split over ``processes`` worker processes.
 
-Per case: steady RMS (deg, mean of the last two cycles, against the encoder; also against the true angle),
-time to steady (s, the batch runner's rule: wdm_core.batch.steady_state), beta/Lambda drift over the
+Per case: steady RMS (deg, wdm_core.metrics: mean of the last two cycles, against the encoder; also against the
+true angle), time to steady (s, wdm_core.metrics: one-period sliding window), beta/Lambda drift over the
 last 10 cycles (max_i |beta_i(end) - beta_i(end - 10 cycles)| in N m, |Lambda(end) - Lambda(end - 10)|),
 and two failure flags:
   - **diverged**: the state became non-finite or |theta| > 10 rad (the arm went over; the kernel stops the
@@ -64,11 +64,6 @@ DIVERGED_MAX_DEG = 10.0
 #: whole matrix the steady RMS differs from the 1 kHz run by at most the amount in docs/controller.md.
 MATRIX_INTEGRATION_RATE_HZ = 250.0
 DRIFT_CYCLES = 10
-
-
-def steady_time_rule() -> str:
-    """The time-to-steady rule, as the batch runner applies it (documentation helper)."""
-    return batch.BatchResult.steady_state.__doc__ or ''
 
 
 def scaled_model(model: PlantModel, scales: Sequence[float]) -> PlantModel:
@@ -156,6 +151,7 @@ def _concat(parts: Sequence[vecsim.VecResult]) -> vecsim.VecResult:
     res = vecsim.VecResult(sum((p.names for p in parts), []), cat('rms_deg'), cat('max_deg'), cat('rms_true_deg'),
                            cat('beta'), cat('inertia_ratio'), cat('finite'), r0.period, max(p.steps for p in parts))
     res.extra['excitation'] = np.concatenate([p.extra['excitation'] for p in parts])
+    res.steady_rms_deg, res.time_to_steady_s = cat('steady_rms_deg'), cat('time_to_steady_s')
     return res
 
 
@@ -178,7 +174,8 @@ def run_cases(cases: Sequence[vecsim.CaseSpec], cycles: float, processes: int = 
         parts = pool.map(_worker, jobs)
     order = np.argsort(np.concatenate(idx))
     merged = _concat(parts)
-    for attr in ('rms_deg', 'max_deg', 'rms_true_deg', 'beta', 'inertia_ratio', 'finite'):
+    for attr in ('rms_deg', 'max_deg', 'rms_true_deg', 'beta', 'inertia_ratio', 'finite', 'steady_rms_deg',
+                 'time_to_steady_s'):
         setattr(merged, attr, getattr(merged, attr)[order])
     merged.names = [merged.names[i] for i in order]
     merged.extra['excitation'] = merged.extra['excitation'][order]
@@ -188,8 +185,7 @@ def run_cases(cases: Sequence[vecsim.CaseSpec], cycles: float, processes: int = 
 def case_metrics(res: vecsim.VecResult, i: int) -> dict[str, Any]:
     """Steady RMS, time to steady, drift, divergence of case i (module docstring), degrees and seconds."""
     rms = res.rms_deg[i]
-    t_end = [(c + 1) * res.period for c in range(len(rms))]
-    steady, t_ss = batch.steady_state(list(rms), t_end)
+    steady, t_ss = float(res.steady_rms_deg[i]), float(res.time_to_steady_s[i])
     tail = res.rms_true_deg[i][-2:]
     best = float(np.nanmin(rms)) if np.any(np.isfinite(rms)) else math.nan
     d = min(DRIFT_CYCLES, len(rms) - 1)

@@ -116,9 +116,10 @@ def _true_split(c, th, om):
 
 
 @njit(cache=True)
-def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, ratio_out, excit, trace):
+def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, ratio_out, excit, trace, err):
     """Run one case; per-cycle sums into rms / rms_true (sums of squares), mxe (max |e|), estimates at the
-    cycle ends into beta_out (cycles, 4) and ratio_out; excit = [eps RMS, tr P, 1/tr(P^-1) proxy unused].
+    cycle ends into beta_out (cycles, 4) and ratio_out; excit = [eps RMS, tr P, 1/tr(P^-1) proxy unused];
+    err[step] = e (rad) of each step while it has room (wdm_core.metrics' time to steady state).
     Returns (steps, finite)."""
     np.random.seed(int(c[SEED]))
     n_cyc = rms.shape[0]
@@ -163,7 +164,7 @@ def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, r
         ang = th + c[OFFSET]
         if c[JITTER] > 0.0:
             ang = ang + c[JITTER] * k[K_CS] * np.random.standard_normal()
-        theta = math.floor(ang / k[K_CS] + 0.5) * k[K_CS]
+        theta = math.floor(ang / k[K_CS] + 0.5) * k[K_CS]     # encoder.nearest_count, inlined for numba
         ns = round(t_plant * 1e9)
         t = ns * 1e-9
         # -- estimator
@@ -328,6 +329,8 @@ def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, r
         if step < trace.shape[0]:
             trace[step, 0] = theta
             trace[step, 1] = phi
+        if step < err.shape[0]:
+            err[step] = e
         cy = min(cyc, n_cyc - 1)
         rms[cy] += e * e
         rms_true[cy] += (thd - th) ** 2
@@ -388,11 +391,12 @@ def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, r
 
 @njit(cache=True)
 def run_cases(cs, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, ratio_out, excit, steps, finite,
-              traces):
-    """run_case for every row of cs (outputs indexed by case first; traces (n, steps, 2) or (n, 0, 2))."""
+              traces, errs):
+    """run_case for every row of cs (outputs indexed by case first; traces (n, steps, 2) or (n, 0, 2);
+    errs (n, steps) or (n, 0))."""
     for i in range(cs.shape[0]):
         st, ok = run_case(cs[i], k, ad, bd, g0, g1, lower, upper, rms[i], rms_true[i], mxe[i], beta_out[i],
-                          ratio_out[i], excit[i], traces[i])
+                          ratio_out[i], excit[i], traces[i], errs[i])
         steps[i] = st
         finite[i] = ok
 
@@ -402,4 +406,4 @@ def warm_up() -> None:
     z2 = np.zeros((0, 1))
     run_cases(np.zeros((0, NC)), np.zeros(NK), np.eye(2), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(5),
               np.zeros(5), z2, z2, z2, np.zeros((0, 1, 4)), z2, np.zeros((0, 3)), np.zeros(0, dtype=np.int64),
-              np.zeros(0, dtype=np.bool_), np.zeros((0, 0, 2)))
+              np.zeros(0, dtype=np.bool_), np.zeros((0, 0, 2)), np.zeros((0, 0)))

@@ -19,6 +19,7 @@ from wdm_core import adaptation, vec_kernel
 from wdm_core.control import ControllerSettings, settings_from_params
 from wdm_core.encoder import count_size
 from wdm_core.errors import ConfigError
+from wdm_core.metrics import run_metrics
 from wdm_core.model import PlantModel
 from wdm_core.params import load_plant_params
 from wdm_core.sim_config import PlantSimConfig, plant_sim_config
@@ -72,6 +73,8 @@ class VecResult:
     finite: np.ndarray           # (n,) bool
     period: float                # s, maneuver period
     steps: int
+    steady_rms_deg: np.ndarray = field(default_factory=lambda: np.zeros(0))   # (n,) wdm_core.metrics
+    time_to_steady_s: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (n,) NaN = never
     theta: Optional[np.ndarray] = None   # (steps, n) encoder angle (rad), if kept
     phi: Optional[np.ndarray] = None     # (steps, n) command sent (rad), if kept
     extra: dict[str, Any] = field(default_factory=dict)
@@ -170,14 +173,25 @@ def simulate(cases: Sequence[CaseSpec], cycles: float, integration_rate_hz: Opti
     excit, steps, finite = np.zeros((n, 3)), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_)
     n_steps = int(duration / c0.plant.step_period) + 2
     traces = np.zeros((n, n_steps if keep_traces else 0, 2))
+    errs = np.full((n, n_steps), np.nan)
     K.run_cases(rows, kk, ad, bd, g0, g1, pe0.lower, pe0.upper, rms, rms_true, mxe, beta, ratio, excit, steps,
-                finite, traces)
+                finite, traces, errs)
     full = np.array([(cy + 1) * tp0.period <= duration + 1e-9 for cy in range(n_cyc)])
     keep = max(1, int(full.sum()))
     res = VecResult([c.name for c in cases], rms[:, :keep], mxe[:, :keep], rms_true[:, :keep], beta[:, :keep],
                     ratio[:, :keep], finite, tp0.period, int(steps.max()))
+    # time to steady state: wdm_core.metrics on each case's per-step error, at the kernel's stamps (the batch
+    # runner's: the step time rounded to ns) and maneuver cycles
+    t_all = np.round(np.arange(n_steps) * c0.plant.step_period * 1e9) * 1e-9
+    res.steady_rms_deg, res.time_to_steady_s = np.full(n, np.nan), np.full(n, np.nan)
+    for i in range(n):
+        t = t_all[:int(steps[i])]
+        m = run_metrics(t, errs[i, :t.size], np.floor(t / tp0.period).astype(np.int64), tp0.period)
+        res.steady_rms_deg[i] = m.steady_state_rms_deg
+        res.time_to_steady_s[i] = np.nan if m.time_to_steady_state_s is None else m.time_to_steady_state_s
     if keep_traces:
         res.theta, res.phi = traces[:, :, 0].T, traces[:, :, 1].T
+        res.extra['e'] = errs.T            # (steps, n) tracking error (rad)
     res.extra['excitation'] = excit       # (n, 3): prediction-error RMS (N m), tr P, smallest eigenvalue of P
     return res
 
