@@ -15,7 +15,7 @@ import yaml
 from mcap.reader import make_reader
 
 from wdm_bags import bagfile as bf
-from wdm_bags.analysis import run_metrics, settling_time, steady_state
+from wdm_core.metrics import settling_time
 
 HERE = Path(__file__).resolve().parent
 PKG_SRC = HERE.parent
@@ -217,9 +217,7 @@ def test_settling_and_steady_state_definitions():
     assert settling_time(t, e, 1.0) == 6.0
     assert settling_time(t, np.zeros(10), 1.0) == 0.0
     assert settling_time(t, np.ones(10) * 2, 1.0) is None
-    assert steady_state([4.0, 2.0, 1.0, 0.5, 0.5, 0.5], 0.1, 0.0) == 3
-    assert steady_state([0.5, 0.5], 0.1, 0.0) == 0
-    assert steady_state([1.32, 1.18, 1.09], 0.1, 0.05) == 1   # short run: judged by the last
+    # steady state: wdm_core/test/test_core_metrics.py (the one definition)
 
 
 AMPS_DEG = [2.0, 1.0, 0.5, 0.25, 0.1, 0.1, 0.1]
@@ -267,8 +265,13 @@ def test_compare_numbers_on_synthetic_bag(tmp_path, py):
             assert c['settling_time_s'] == pytest.approx(last - c['t_start_s'], abs=1.5 / FS)
         t_end = c['t_end_s']
         assert c['estimates_at_end']['beta_0'] == pytest.approx(0.01 * t_end, abs=0.01 * 4 / FS)
-    assert run['steady_state_cycle'] == 4
-    assert run['time_to_steady_state_s'] == pytest.approx(4 * CYCLE_S, abs=1.0 / FS)
+    # wdm_core.metrics: steady RMS S = 0.1 / sqrt(2) (the last two cycles), bound B = 1.15 S + 0.05 deg; a
+    # one-period window starting at fraction x of cycle 3 (0.25 deg) has RMS^2 = ((1 - x) 0.25^2 + x 0.1^2) / 2
+    assert run['definitions']['period_s'] == pytest.approx(CYCLE_S, abs=1.0 / FS)   # from the cycle boundaries
+    bound = 1.15 * 0.1 / math.sqrt(2) + 0.05
+    x = 1.0 - (2 * bound ** 2 - 0.1 ** 2) / (0.25 ** 2 - 0.1 ** 2)
+    assert run['steady_state_cycle'] == 3
+    assert run['time_to_steady_state_s'] == pytest.approx((3 + x) * CYCLE_S, abs=0.2)
     total = math.sqrt(sum(a_ ** 2 / 2 for a_ in AMPS_DEG) / len(AMPS_DEG))
     assert run['rms_error_deg'] == pytest.approx(total, rel=0.01)
     assert summary['fixed']['steady_state_cycle'] == 0
@@ -283,18 +286,73 @@ def test_compare_runs_without_ros(tmp_path, py):
     bag = _synthetic_run(tmp_path / 'noros', [1.0, 0.5, 0.5, 0.5])
     env = {k: v for k, v in os.environ.items()
            if not k.startswith(('AMENT', 'COLCON', 'ROS_', 'RMW', 'CMAKE', 'PYTHONPATH'))}
-    code = ('import sys; sys.path.insert(0, %r); from wdm_bags import compare; '
+    # wdm_bags and the pure-Python core (wdm_core: the metrics), nothing of ROS
+    code = ('import sys; sys.path[:0] = [%r, %r]; from wdm_bags import compare; '
             'rc = compare.main([%r, "--out", %r, "--no-progress"]); '
             'bad = [m for m in sys.modules '
             'if m.split(".")[0] in ("rclpy", "wdm_msgs", "rosidl_runtime_py")]; '
             'print("ros modules:", bad); sys.exit(rc or (3 if bad else 0))'
-            % (str(PKG_SRC), str(bag), str(tmp_path / 'out')))
+            % (str(PKG_SRC), str(PKG_SRC.parent / 'wdm_core'), str(bag), str(tmp_path / 'out')))
     proc = subprocess.run([py, '-c', code], env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert 'ros modules: []' in proc.stdout
     summary = json.loads((tmp_path / 'out' / 'summary.json').read_text())
     assert summary[0]['cycles'][1]['rms_error_deg'] == pytest.approx(0.5 / math.sqrt(2),
                                                                      rel=0.01)
+
+
+@needs_msgs
+def test_compare_takes_what_the_runner_makes(tmp_path):
+    """Two runs in the project's layout (bags/<run>/bag/): compare accepts the run directories, their bag
+    directories and .mcap files, labels each run by its name, and refuses a directory without a bag."""
+    from wdm_bags import compare
+    runs = []
+    for name, amps in (('delta_adaptive_20260101-000000', [1.0, 0.5, 0.5]),
+                       ('delta_beyond_20260101-000100', [0.5, 0.2, 0.2])):
+        (tmp_path / 'bags' / name).mkdir(parents=True)
+        _synthetic_run(tmp_path / 'bags' / name / 'bag', amps)
+        runs.append(tmp_path / 'bags' / name)
+    mcap = sorted((runs[1] / 'bag').glob('*.mcap'))[0]
+    for args, want in (([runs[0], runs[1]], [r.name for r in runs]),
+                       ([runs[0] / 'bag', mcap], [r.name for r in runs]),
+                       ([runs[0], runs[0] / 'bag'], None)):          # one run twice: still distinct labels
+        out = tmp_path / f'out{len(list(tmp_path.iterdir()))}'
+        assert compare.main([str(a) for a in args] + ['--out', str(out), '--no-plots', '--no-progress']) == 0
+        labels = [m['label'] for m in json.loads((out / 'summary.json').read_text())]
+        assert len(set(labels)) == 2, labels
+        if want:
+            assert labels == want
+    (tmp_path / 'empty_run').mkdir()
+    assert compare.main([str(tmp_path / 'empty_run'), '--out', str(tmp_path / 'x')]) == 2
+
+
+def test_one_resolver_for_run_dirs_bag_dirs_and_mcap_files(tmp_path):
+    from wdm_bags import runpath
+    run = tmp_path / 'bags' / 'f18_adaptive_20260101-000000'
+    (run / 'bag').mkdir(parents=True)
+    (run / 'bag' / 'bag_0.mcap').write_bytes(b'')
+    (run / 'logs').mkdir()
+    for given in (run, run / 'bag', run / 'bag' / 'bag_0.mcap'):
+        loc = runpath.resolve(given)
+        assert loc.run_dir == run.resolve() or loc.run_dir == run, given
+        assert loc.bag_dir in (run / 'bag', (run / 'bag').resolve()) and loc.label == run.name
+    other = tmp_path / 'recorded_elsewhere'
+    other.mkdir()
+    (other / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}\n')
+    assert runpath.resolve(other).label == 'recorded_elsewhere' and runpath.resolve(other).run_dir is None
+    for bad, why in ((tmp_path / 'nothing', 'no such'), (run / 'logs', 'no bag/'),
+                     (tmp_path / 'bags', 'no bag/')):
+        with pytest.raises(runpath.RunPathError, match=why):
+            runpath.resolve(bad)
+    (tmp_path / 'notes.txt').write_text('x')
+    with pytest.raises(runpath.RunPathError, match='not an .mcap'):
+        runpath.resolve(tmp_path / 'notes.txt')
+    a, b = tmp_path / 'day1' / 'run' / 'bag', tmp_path / 'day2' / 'run' / 'bag'
+    for d in (a, b):
+        d.mkdir(parents=True)
+        (d / 'bag_0.mcap').write_bytes(b'')
+    assert runpath.labels([runpath.resolve(a), runpath.resolve(b)]) == ['day1-run', 'day2-run']
+    assert runpath.labels([runpath.resolve(a), runpath.resolve(a)]) == ['day1-run-1', 'day1-run-2']
 
 
 def test_recorder_topic_selection():

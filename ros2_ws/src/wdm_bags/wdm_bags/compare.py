@@ -1,13 +1,18 @@
-"""`ros2 run wdm_bags compare BAG... [--out DIR]`: offline tracking comparison of runs.
+"""`ros2 run wdm_bags compare RUN... [--out DIR]`: offline tracking comparison of runs.
+
+Each RUN is a run directory (``bags/<run>/``), a bag directory or an ``.mcap`` file (wdm_bags.runpath);
+runs are labelled by their names.
 
 Runs without ROS: messages are decoded with rosbags from the definitions embedded in each
 bag.  Writes PNG plots in the manner of the paper's Figs. 10-15 (command dashed, actual
 solid, in deg), the error and the estimates against time, per-cycle RMS for all runs side
-by side, ``report.md`` and ``summary.json`` into DIR.  Metric definitions: see analysis.py.
+by side, ``report.md`` and ``summary.json`` into DIR.  Metric definitions: wdm_core/metrics.py (the
+batch runner's, one definition), docs/metrics.md.
 """
 
 import argparse
 import json
+import math
 import sys
 import time
 from dataclasses import dataclass
@@ -16,9 +21,11 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from .analysis import RunMetrics, run_metrics
+from . import runpath
+from .analysis import RunMetrics, maneuver_period, run_metrics
 from .bagfile import BagReader, McapError
 from .decode import typestore_for
+from wdm_core import metrics as core_metrics
 
 STATE_TYPE = 'wdm_msgs/msg/ControllerState'
 ESTIMATES_TYPE = 'wdm_msgs/msg/ParameterEstimates'
@@ -51,11 +58,14 @@ class Progress:
 
 @dataclass
 class RunData:
-    """Decoded series of one run (SI units; times in s since the epoch of the stamps)."""
+    """Decoded series of one run (SI units; times in s since the run's first ControllerState stamp, t0_ns)."""
 
     label: str
     bag: Path
     info: Dict[str, str]
+    t0_ns: int
+    period: Optional[float]     # s, maneuver period (analysis.maneuver_period)
+    period_source: str
     t: np.ndarray
     theta_d: np.ndarray
     theta: np.ndarray
@@ -65,8 +75,8 @@ class RunData:
     estimates: Dict[str, np.ndarray]
 
 
-def _stamp(header) -> float:
-    return header.stamp.sec + header.stamp.nanosec * 1e-9
+def _stamp(header) -> int:
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
 
 
 def load_run(bag: Path, label: str, progress: bool, skip_damaged: bool = False) -> RunData:
@@ -98,13 +108,18 @@ def load_run(bag: Path, label: str, progress: bool, skip_damaged: bool = False) 
     if not rows:
         raise ValueError(f'{bag}: the {STATE_TYPE} topic has no messages')
     rows.sort(key=lambda r: r[0])
-    arr = np.array(rows, dtype=float)
+    t0 = rows[0][0]
+    # times from integer nanoseconds, as the batch runner's (stamp - first stamp) * 1e-9
+    arr = np.array([((r[0] - t0) * 1e-9, *r[1:]) for r in rows], dtype=float)
     est_rows.sort(key=lambda r: r[0])
-    est = np.array(est_rows, dtype=float).reshape(-1, 6)
+    est = np.array([((r[0] - t0) * 1e-9, *r[1:]) for r in est_rows], dtype=float).reshape(-1, 6)
     names = ['beta_0', 'beta_1', 'beta_2', 'beta_3', 'inertia_ratio']
-    return RunData(label=label, bag=Path(bag), info=dict(reader.custom_data), t=arr[:, 0],
+    cycle = arr[:, 4].astype(int)
+    period, source = maneuver_period(reader.attachments, arr[:, 0], cycle)
+    return RunData(label=label, bag=Path(bag), info=dict(reader.custom_data), t0_ns=t0, period=period,
+                   period_source=source, t=arr[:, 0],
                    theta_d=arr[:, 1], theta=arr[:, 2], e=arr[:, 3],
-                   cycle=arr[:, 4].astype(int), est_t=est[:, 0],
+                   cycle=cycle, est_t=est[:, 0],
                    estimates={n: est[:, i + 1] for i, n in enumerate(names)})
 
 
@@ -198,7 +213,7 @@ def _plot_side_by_side(runs: List[RunData], metrics: List[RunMetrics], out: Path
 
 # ------------------------------------------------------------------------------ report
 def _fmt(x: Optional[float], digits: int = 3) -> str:
-    return '-' if x is None else f'{x:.{digits}f}'
+    return '-' if x is None or not math.isfinite(x) else f'{x:.{digits}f}'
 
 
 def _nan(x: Optional[float]) -> float:
@@ -212,10 +227,10 @@ def write_report(runs: List[RunData], metrics: List[RunMetrics], plots: Dict[str
              f'Generated {time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())} by '
              '`wdm_bags compare`.', '',
              '| run | bag | experiment | git revision | cycles | safe-hold steps | '
-             'RMS error (deg) | max error (deg) | steady state from cycle | '
+             'RMS error (deg) | max error (deg) | steady state begins in cycle | '
              'time to steady state (s) | '
-             'steady-state RMS (deg) |',
-             '|---|---|---|---|---|---|---|---|---|---|---|']
+             'steady-state RMS (deg) | maneuver period (s) |',
+             '|---|---|---|---|---|---|---|---|---|---|---|---|']
     for run, m in zip(runs, metrics):
         lines.append(
             f'| {m.label} | `{run.bag}` | {run.info.get("wdm.experiment", "-")} | '
@@ -223,18 +238,20 @@ def write_report(runs: List[RunData], metrics: List[RunMetrics], plots: Dict[str
             f'{m.hold_steps} | '
             f'{_fmt(m.rms_error_deg)} | {_fmt(m.max_error_deg)} | '
             f'{m.steady_state_cycle if m.steady_state_cycle is not None else "-"} | '
-            f'{_fmt(m.time_to_steady_state_s, 1)} | {_fmt(m.steady_state_rms_deg)} |')
-    lines += ['', '## Definitions', '',
+            f'{_fmt(m.time_to_steady_state_s, 1)} | {_fmt(m.steady_state_rms_deg)} | '
+            f'{_fmt(run.period, 3)} ({run.period_source}) |')
+    lines += ['', '## Definitions (wdm_core/metrics.py, docs/metrics.md)', '',
               '- error e = theta_d - theta (ControllerState), in deg; one cycle = one value '
               'of ControllerState.maneuver_cycle; RMS, max and settling over the valid steps '
-              '(finite e); safe-hold steps (e = NaN) are counted separately.',
+              '(finite e); safe-hold steps (e = NaN) are counted separately; a cycle is complete '
+              f'when its steps span the maneuver period P less {core_metrics.EDGE_STEPS} step intervals.',
               f'- settling time of a cycle: seconds from its first sample until |e| stays '
               f'within +-{d["band_deg"]} deg to the end of the cycle ("-" = never).',
-              f'- steady state: the first cycle from which every cycle RMS <= '
-              f'(1 + {d["rel_tol"]}) * RMS_final + {d["abs_tol_deg"]} deg, RMS_final = median '
-              f'RMS of the last min(3, max(1, n // 3)) of the n cycles; time to steady '
-              f'state = start of that cycle, seconds '
-              f'since the run\'s first sample.', '']
+              f'- steady-state RMS S: mean RMS of the last two complete cycles; time to steady state: '
+              f'the earliest step from which the RMS of every one-period window [t, t + P) inside the '
+              f'record stays <= (1 + {d["rel_tol"]}) S + {d["abs_tol_deg"]} deg, seconds since the '
+              f'run\'s first sample ("-" = never: the last window is above the bound); steady state '
+              f'begins in the cycle of that step.', '']
     if 'side_by_side' in plots:
         lines += ['## Side by side', '']
         lines += [f'![{p}]({p})' for p in plots['side_by_side']] + ['']
@@ -243,12 +260,13 @@ def write_report(runs: List[RunData], metrics: List[RunMetrics], plots: Dict[str
         for key in sorted(run.info):
             if key.startswith('wdm.') or not key.startswith('_'):
                 lines.append(f'- {key}: `{run.info[key]}`')
-        lines += ['', '| cycle | start (s) | valid steps | safe-hold steps | RMS (deg) | '
+        lines += ['', '| cycle | start (s) | complete | valid steps | safe-hold steps | RMS (deg) | '
                   'max (deg) | settling (s) | estimates at cycle end |',
-                  '|---|---|---|---|---|---|---|---|']
+                  '|---|---|---|---|---|---|---|---|---|']
         for c in m.cycles:
             est = ', '.join(f'{k}={v:.4g}' for k, v in c.estimates_at_end.items()) or '-'
-            lines.append(f'| {c.cycle} | {c.t_start_s:.2f} | {c.samples} | {c.hold_steps} | '
+            lines.append(f'| {c.cycle} | {c.t_start_s:.2f} | {"yes" if c.complete else "no"} | '
+                         f'{c.samples} | {c.hold_steps} | '
                          f'{_fmt(c.rms_error_deg)} | {_fmt(c.max_error_deg)} | '
                          f'{_fmt(c.settling_time_s, 2)} | {est} |')
         lines += [''] + [f'![{p}]({p})' for p in plots.get(m.label, [])] + ['']
@@ -259,13 +277,18 @@ def write_report(runs: List[RunData], metrics: List[RunMetrics], plots: Dict[str
 
 def main(argv: Optional[List[str]] = None) -> int:
     p = argparse.ArgumentParser(prog='compare', description=__doc__.split('\n')[0])
-    p.add_argument('bags', nargs='+', help='bag directories')
+    p.add_argument('bags', nargs='+', metavar='RUN',
+                   help='run directories (bags/<run>/), bag directories or .mcap files')
     p.add_argument('--out', help='output directory (default bags/reports/<timestamp>)')
-    p.add_argument('--labels', help='comma-separated run labels (default: bag names)')
-    p.add_argument('--band-deg', type=float, default=1.0, help='settling band (deg)')
-    p.add_argument('--rel-tol', type=float, default=0.10, help='steady-state relative tolerance')
-    p.add_argument('--abs-tol-deg', type=float, default=0.05,
-                   help='steady-state absolute tolerance (deg)')
+    p.add_argument('--labels', help='comma-separated run labels (default: the runs\' names, made distinct)')
+    p.add_argument('--band-deg', type=float, default=core_metrics.BAND_DEG, help='settling band (deg)')
+    p.add_argument('--rel-tol', type=float, default=core_metrics.REL_TOL,
+                   help='steady-state relative tolerance (default: wdm_core.metrics)')
+    p.add_argument('--abs-tol-deg', type=float, default=core_metrics.ABS_TOL_DEG,
+                   help='steady-state absolute tolerance (deg; default: wdm_core.metrics)')
+    p.add_argument('--period-s', type=float, default=None,
+                   help='maneuver period (s; default: from the run configuration the bag carries, '
+                        'else estimated from its cycle boundaries)')
     p.add_argument('--no-plots', action='store_true', help='only report.md and summary.json')
     p.add_argument('--skip-damaged', action='store_true',
                    help='use the intact chunks of a damaged bag instead of refusing it')
@@ -273,9 +296,15 @@ def main(argv: Optional[List[str]] = None) -> int:
     bar.add_argument('--progress', action='store_true', help='always show the progress bar')
     bar.add_argument('--no-progress', action='store_true', help='never show it')
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
-    labels = args.labels.split(',') if args.labels else [Path(b).name for b in args.bags]
+    try:
+        locations = [runpath.resolve(b) for b in args.bags]
+    except runpath.RunPathError as exc:
+        print(f'compare: {exc}', file=sys.stderr)
+        return 2
+    labels = args.labels.split(',') if args.labels else runpath.labels(locations)
     if len(labels) != len(args.bags) or len(set(labels)) != len(labels):
-        print('compare: --labels needs one distinct label per bag', file=sys.stderr)
+        print(f'compare: --labels needs one distinct label per bag ({len(args.bags)} bags, got '
+              f'{args.labels!r}); leave it out to label each run by its name', file=sys.stderr)
         return 2
     if args.out:
         out = Path(args.out)
@@ -285,14 +314,21 @@ def main(argv: Optional[List[str]] = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     show = args.progress or (sys.stderr.isatty() and not args.no_progress)
     runs, metrics = [], []
-    for bag, label in zip(args.bags, labels):
+    for loc, label in zip(locations, labels):
+        bag = loc.bag
         try:
-            run = load_run(Path(bag), label, show, args.skip_damaged)
+            run = load_run(bag, label, show, args.skip_damaged)
         except (ValueError, OSError, McapError) as exc:
             print(f'compare: {str(exc) or exc.__class__.__name__}', file=sys.stderr)
             return 1
+        if args.period_s is not None:
+            run.period, run.period_source = args.period_s, '--period-s'
+        if run.period is None or not run.period > 0.0:
+            print(f'compare: {bag}: cannot tell the maneuver period (no trajectory preset in the bag\'s '
+                  f'run configuration and fewer than two cycle boundaries); give --period-s', file=sys.stderr)
+            return 2
         runs.append(run)
-        metrics.append(run_metrics(label, run.t, run.e, run.cycle, run.est_t, run.estimates,
+        metrics.append(run_metrics(label, run.t, run.e, run.cycle, run.period, run.est_t, run.estimates,
                                    args.band_deg, args.rel_tol, args.abs_tol_deg))
     plots: Dict[str, List[str]] = {}
     if not args.no_plots:

@@ -21,13 +21,14 @@ from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
 from . import bagfile as bf
+from . import runpath
 from .cliargs import split_ros_args
 from .player import ReadyListener, play_once, publisher_qos, wait_for_discovered, wait_for_subscribers
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='play', description=__doc__.split('\n')[0])
-    p.add_argument('bag', help='bag directory (or .mcap file)')
+    p.add_argument('bag', help='run directory (bags/<run>/), bag directory or .mcap file')
     p.add_argument('-r', '--rate', type=float, default=1.0, help='rate factor (2 = twice as fast)')
     p.add_argument('--start-offset', type=float, default=0.0,
                    help='start this many seconds into the bag')
@@ -119,7 +120,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = build_parser().parse_args(ours)
     try:
         remaps = parse_remaps(args.remap)
-        reader = bf.BagReader(Path(args.bag), skip_damaged=args.skip_damaged)
+        reader = bf.BagReader(runpath.resolve(args.bag).bag, skip_damaged=args.skip_damaged)
     except (ValueError, OSError, bf.McapError) as exc:
         print(f'play: {str(exc) or exc.__class__.__name__}', file=sys.stderr)
         return 2

@@ -1,4 +1,4 @@
-"""`ros2 run wdm_bags recover DIR`: rebuild a readable bag after SIGKILL / power loss / full disk.
+"""`ros2 run wdm_bags recover RUN`: rebuild a readable bag after SIGKILL / power loss / full disk.
 
 Walks the bag's .mcap record by record, checking every chunk's CRC: copies every intact
 chunk before and after a damaged one (and the records of a cut-off chunk up to the cut),
@@ -11,21 +11,22 @@ import sys
 from pathlib import Path
 from typing import List, Optional
 
+from . import runpath
 from .bagfile import recover_bag
 
 
 def main(argv: Optional[List[str]] = None) -> int:
     p = argparse.ArgumentParser(prog='recover', description=__doc__.split('\n')[0])
-    p.add_argument('bag', help='bag directory (holding the .mcap)')
+    p.add_argument('bag', help='run directory (bags/<run>/), bag directory or its .mcap file')
     p.add_argument('--keep-original', action='store_true',
                    help='keep the damaged file as *.mcap.orig')
     p.add_argument('-o', '--output',
                    help='write the recovered bag to this new directory (original untouched)')
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        res = recover_bag(Path(args.bag), keep_original=args.keep_original,
+        res = recover_bag(runpath.resolve(args.bag).bag_dir, keep_original=args.keep_original,
                           out_dir=Path(args.output) if args.output else None)
-    except (FileNotFoundError, OSError) as exc:
+    except (FileNotFoundError, OSError, runpath.RunPathError) as exc:
         print(f'recover: {exc}', file=sys.stderr)
         return 1
     if res.damage:

@@ -20,6 +20,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from . import runpath
 from .bagfile import BagReader
 from .decode import typestore_for
 
@@ -97,7 +98,12 @@ def simulate(params, t_phi: np.ndarray, phi: np.ndarray, t_out: np.ndarray,
     ending exactly on every output time.
     """
     from wdm_core.model import f
+    from wdm_core.rk4 import rk4_step
     u_at = phi_function(t_phi, phi, hold)
+
+    def deriv(t: float, x) -> tuple:
+        return tuple(f(t, x, [u_at(t)], params))
+
     x = np.array([theta0, theta_dot0], dtype=float)
     out = np.full(len(t_out), np.nan)
     out[0] = x[0]
@@ -106,12 +112,7 @@ def simulate(params, t_phi: np.ndarray, phi: np.ndarray, t_out: np.ndarray,
         n = max(1, int(math.ceil((t_end - t) / step_s - 1e-9)))
         h = (t_end - t) / n
         for _ in range(n):
-            u0, um, u1 = [u_at(t)], [u_at(t + h / 2)], [u_at(t + h)]
-            k1 = f(t, x, u0, params)
-            k2 = f(t + h / 2, x + h / 2 * k1, um, params)
-            k3 = f(t + h / 2, x + h / 2 * k2, um, params)
-            k4 = f(t + h, x + h * k3, u1, params)
-            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            x = np.array(rk4_step(deriv, t, x, h))
             t += h
         if not np.all(np.isfinite(x)):
             break
@@ -171,7 +172,7 @@ def _shown(name: str, value: float) -> str:
 
 def main(argv: Optional[List[str]] = None) -> int:
     p = argparse.ArgumentParser(prog='validate_model', description=__doc__.split('\n')[0])
-    p.add_argument('bag', help='bag of an open-loop run (encoder + wing angle)')
+    p.add_argument('bag', help='open-loop run (encoder + wing angle): run directory, bag directory or .mcap file')
     p.add_argument('--plant-params', default='table1',
                    help='wdm_core plant parameters (name or YAML path), default table1')
     p.add_argument('--test-model', default='none', help='test model mounted (default none)')
@@ -197,7 +198,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         plant = PlantModel(load_plant_params(args.plant_params),
                            load_test_model(args.test_model))
-        t_phi, phi, t, theta = read_open_loop(Path(args.bag), args.start, args.duration,
+        t_phi, phi, t, theta = read_open_loop(runpath.resolve(args.bag).bag, args.start, args.duration,
                                              args.skip_damaged)
     except (ConfigError, ValueError, OSError) as exc:
         print(f'validate_model: {exc}', file=sys.stderr)

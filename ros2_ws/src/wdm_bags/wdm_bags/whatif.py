@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 from typing import List, Optional
 
+from . import runpath
 from .bagfile import BagReader
 
 CONTROLLER_OUTPUTS = ['/wdm/wing_cmd', '/wdm/controller_state', '/wdm/estimates']
@@ -74,7 +75,7 @@ def _stop(proc: subprocess.Popen, name: str, timeout: float = 15.0) -> int:
 
 def main(argv: Optional[List[str]] = None) -> int:
     p = argparse.ArgumentParser(prog='whatif', description=__doc__.split('\n')[0])
-    p.add_argument('bag', help='recorded run with /wdm/encoder')
+    p.add_argument('bag', help='recorded run with /wdm/encoder: run directory, bag directory or .mcap file')
     p.add_argument('--params-file', action='append', required=True,
                    help='controller parameter file (repeatable, later ones override)')
     p.add_argument('-o', '--output', help='new bag (default bags/whatif-<source>-<time>)')
@@ -93,7 +94,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
 
     try:
-        source = BagReader(Path(args.bag), skip_damaged=args.skip_damaged)
+        loc = runpath.resolve(args.bag)
+        args.bag = str(loc.bag)
+        source = BagReader(loc.bag, skip_damaged=args.skip_damaged)
     except (OSError, ValueError) as exc:
         print(f'whatif: {str(exc) or exc.__class__.__name__}', file=sys.stderr)
         return 2
@@ -116,7 +119,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         out = Path(args.output)
     else:
         from .record import default_bag_dir
-        out = default_bag_dir(f'whatif-{Path(args.bag).name}-'
+        out = default_bag_dir(f'whatif-{loc.label}-'
                               f'{time.strftime("%Y%m%d-%H%M%S", time.gmtime())}')
 
     ros = ['--ros-args']
