@@ -41,6 +41,19 @@ def test_encoder_quantization():
         assert info.value.param == 'counts_per_rev'
 
 
+def test_one_rounding_rule_for_every_count():
+    """nearest_count (ties up) is the plant encoder's rule (and the bridge's: wdm_hw_bridge/test/test_hw_mapping.py);
+    Python's round() would send 0.5 and 2.5 down."""
+    from wdm_core.encoder import nearest_count
+    assert [nearest_count(x) for x in (0.5, 1.5, 2.5, -0.5, -1.5, 0.49, -0.51)] == [1, 2, 3, 0, -1, 0, -1]
+    for bad in (math.nan, math.inf, -math.inf):
+        with pytest.raises(ValueError, match='finite'):
+            nearest_count(bad)
+    step = 2 * math.pi / 2048
+    for k in (0.5, 2.5, -1.5, 7.25):
+        assert angle_to_counts(k * step, 2048) == nearest_count(k)
+
+
 # -- servo ---------------------------------------------------------------------
 
 def test_servo_first_order_lag():

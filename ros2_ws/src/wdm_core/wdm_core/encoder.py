@@ -18,16 +18,27 @@ def count_size(counts_per_rev: int) -> float:
     return 2.0 * math.pi / counts_per_rev
 
 
+def nearest_count(x: float) -> int:
+    """The integer nearest to x (a count, -), ties upward: floor(x + 0.5).
+
+    The one rounding rule of every angle -> count conversion (the plant's encoder, the emulated devices, the
+    bridge's encoder map and zeroing).  Not Python's round(): its banker's rounding makes ties depend on
+    parity (round(0.5) == 0, round(1.5) == 2).  Raises ValueError on NaN or inf.
+    """
+    if not math.isfinite(x):
+        raise ValueError(f'a count must come from a finite value, got {x!r}')
+    return int(math.floor(x + 0.5))
+
+
 def angle_to_counts(theta: float, counts_per_rev: int, zero_offset_counts: int = 0) -> int:
-    """Encoder count (int) for the angle theta (rad): nearest count, ties upward.
+    """Encoder count (int) for the angle theta (rad): nearest count, ties upward (:func:`nearest_count`).
 
     Rounding to the nearest count gives the paper's +-half a count error
-    (+-0.088 deg at 2048 counts/rev).  floor(x + 0.5) is used rather than
-    Python's round() (banker's rounding) so that ties do not depend on parity.
+    (+-0.088 deg at 2048 counts/rev).
     """
     if not math.isfinite(theta):
         raise ValueError(f'angle must be finite, got {theta!r}')
-    return int(math.floor(theta / count_size(counts_per_rev) + 0.5)) + int(zero_offset_counts)
+    return nearest_count(theta / count_size(counts_per_rev)) + int(zero_offset_counts)
 
 
 def counts_to_angle(counts: int, counts_per_rev: int, zero_offset_counts: int = 0) -> float:

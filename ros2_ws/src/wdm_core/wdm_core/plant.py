@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wdm_core.encoder import angle_to_counts, count_size, counts_to_angle
+from wdm_core.rk4 import rk4_step
 from wdm_core.errors import ConfigError
 from wdm_core.model import PlantModel, equilibrium_phi, pitch_acceleration
 from wdm_core.servo import Servo, ServoParams
@@ -142,16 +143,19 @@ class Plant:
         return acc
 
     def _rk4(self, phi_cmd: float, h: float) -> None:
-        """One RK4 step of [theta, theta_dot, phi] (Eq. (2) and the servo) over h (s)."""
-        f1, f2, f3, f4, phi_new = self.servo.stages(phi_cmd, h)
-        th, om = self.theta, self.theta_dot
-        k1t, k1o = om, self._accel(th, om, f1)
-        k2t, k2o = om + 0.5 * h * k1o, self._accel(th + 0.5 * h * k1t, om + 0.5 * h * k1o, f2)
-        k3t, k3o = om + 0.5 * h * k2o, self._accel(th + 0.5 * h * k2t, om + 0.5 * h * k2o, f3)
-        k4t, k4o = om + h * k3o, self._accel(th + h * k3t, om + h * k3o, f4)
-        self.theta = th + h / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
-        self.theta_dot = om + h / 6.0 * (k1o + 2.0 * k2o + 2.0 * k3o + k4o)
-        self.servo.phi = phi_new
+        """One RK4 step (wdm_core.rk4) of [theta, theta_dot, phi] (Eq. (2) and the servo) over h (s)."""
+        servo = self.servo
+        target = servo.clip(phi_cmd)
+        if servo.params.time_constant == 0.0:      # ideal servo: phi moves at once (rate-limited), then held
+            phi = servo.ideal_move(target, h)
+            self.theta, self.theta_dot = rk4_step(
+                lambda _t, x: (x[1], self._accel(x[0], x[1], phi)), self.t, (self.theta, self.theta_dot), h)
+            servo.phi = phi
+            return
+        rate = servo.rate
+        th, om, ph = rk4_step(lambda _t, x: (x[1], self._accel(x[0], x[1], x[2]), rate(x[2], target)),
+                              self.t, (self.theta, self.theta_dot, servo.phi), h)
+        self.theta, self.theta_dot, servo.phi = th, om, servo.clip(ph)
 
     def advance(self, phi_cmd: float, t_end: float) -> None:
         """Hold the command phi_cmd (rad) through the servo and integrate from t to t_end (s).

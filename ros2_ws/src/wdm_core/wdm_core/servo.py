@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, fields
 
 from wdm_core.errors import ConfigError
+from wdm_core.rk4 import rk4_step
 
 
 @dataclass(frozen=True)
@@ -69,28 +70,19 @@ class Servo:
         p = self.params
         return min(max((target - phi) / p.time_constant, -p.rate_limit), p.rate_limit)
 
-    def stages(self, phi_cmd: float, dt: float) -> tuple[float, float, float, float, float]:
-        """RK4 stage values (phi_1..phi_4) over a step dt (s) toward phi_cmd (rad), and phi at its end (rad).
-
-        Does not change the state (see ``step``).
-        """
-        target = self.clip(phi_cmd)
-        phi = self.phi
-        if self.params.time_constant == 0.0:
-            max_move = self.params.rate_limit * dt
-            new = self.clip(phi + min(max(target - phi, -max_move), max_move))
-            return new, new, new, new, new
-        k1 = self.rate(phi, target)
-        p2 = phi + 0.5 * dt * k1
-        k2 = self.rate(p2, target)
-        p3 = phi + 0.5 * dt * k2
-        k3 = self.rate(p3, target)
-        p4 = phi + dt * k3
-        k4 = self.rate(p4, target)
-        new = self.clip(phi + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
-        return phi, p2, p3, p4, new
+    def ideal_move(self, target: float, dt: float) -> float:
+        """time_constant = 0: phi (rad) after dt (s) moving toward the clipped target (rad) at the rate limit."""
+        max_move = self.params.rate_limit * dt
+        return self.clip(self.phi + min(max(target - self.phi, -max_move), max_move))
 
     def step(self, phi_cmd: float, dt: float) -> float:
-        """Advance by dt (s) toward phi_cmd (rad); return the actual phi (rad) at the end of the step."""
-        self.phi = self.stages(phi_cmd, dt)[4]
+        """Advance by dt (s) toward phi_cmd (rad); return the actual phi (rad) at the end of the step.
+
+        The lag is integrated with one RK4 step (wdm_core.rk4), the result clipped to the travel.
+        """
+        target = self.clip(phi_cmd)
+        if self.params.time_constant == 0.0:
+            self.phi = self.ideal_move(target, dt)
+        else:
+            self.phi = self.clip(rk4_step(lambda _t, x: (self.rate(x[0], target),), 0.0, (self.phi,), dt)[0])
         return self.phi

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from wdm_core.encoder import nearest_count
+
 
 @dataclass
 class EncoderMap:
@@ -22,12 +24,12 @@ class EncoderMap:
         return self.direction * (counts - self.zero_offset_counts) * 2.0 * math.pi / self.counts_per_rev
 
     def counts(self, angle: float) -> int:
-        """Nearest raw count of an angle in rad."""
-        return self.zero_offset_counts + self.direction * int(round(angle * self.counts_per_rev / (2.0 * math.pi)))
+        """Nearest raw count of an angle in rad (wdm_core.encoder.nearest_count: ties upward)."""
+        return self.zero_offset_counts + self.direction * nearest_count(angle * self.counts_per_rev / (2.0 * math.pi))
 
     def zero_at(self, counts: int, angle: float) -> int:
         """Set the offset so that raw ``counts`` reads ``angle`` (rad); return the new offset (counts)."""
-        self.zero_offset_counts = int(counts - self.direction * round(angle * self.counts_per_rev / (2.0 * math.pi)))
+        self.zero_offset_counts = int(counts - self.direction * nearest_count(angle * self.counts_per_rev / (2.0 * math.pi)))
         return self.zero_offset_counts
 
 

@@ -6,19 +6,21 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from wdm_msgs.msg import EncoderReading, WingAngle
 
+from wdm_ros.topics import PITCH_FRAME, WING_FRAME
+
 from .bridge import DiagStatus, Reading
 
 HARDWARE_ID = 'wdm_rig'
 
 
 def reading_msgs(r: Reading, stamp: Time, counts_per_rev: int) -> Tuple[EncoderReading, WingAngle]:
-    """EncoderReading (frame pitch_axle) and WingAngle (frame wing_axle, None without a wing angle)."""
+    """EncoderReading (frame PITCH_FRAME) and WingAngle (frame WING_FRAME, None without a wing angle)."""
     enc = EncoderReading(counts=r.counts, angle=r.theta, counts_per_rev=counts_per_rev, fault=r.fault)
-    enc.header.stamp, enc.header.frame_id = stamp, 'pitch_axle'
+    enc.header.stamp, enc.header.frame_id = stamp, PITCH_FRAME
     wing = None
     if r.phi is not None:
         wing = WingAngle(phi=r.phi)
-        wing.header.stamp, wing.header.frame_id = stamp, 'wing_axle'
+        wing.header.stamp, wing.header.frame_id = stamp, WING_FRAME
     return enc, wing
 
 

@@ -27,7 +27,7 @@ from wdm_ros.params import ParamSpec, declare_params
 from wdm_ros.run import run_node
 from wdm_ros.time import ns_to_stamp, stamp_to_ns, to_stamp
 from wdm_ros.readiness import Announcer, ReadyGate, parse_wait_for, wait_all_acked
-from wdm_ros.topics import CLOCK, ENCODER, WING_ANGLE, WING_CMD, rig_qos
+from wdm_ros.topics import CLOCK, ENCODER, PITCH_FRAME, WING_ANGLE, WING_CMD, WING_FRAME, rig_qos
 from wdm_core.errors import ConfigError
 
 SPECS = [
@@ -122,9 +122,9 @@ class PlantSimNode(Node):
         s = self.plant.sample()
         enc = EncoderReading(counts=s.counts, angle=s.theta_measured,
                              counts_per_rev=self.cfg.counts_per_rev)
-        enc.header.stamp, enc.header.frame_id = stamp, 'wdm_pitch'
+        enc.header.stamp, enc.header.frame_id = stamp, PITCH_FRAME
         wing = WingAngle(phi=s.phi_measured)
-        wing.header.stamp, wing.header.frame_id = stamp, 'wdm_wing'
+        wing.header.stamp, wing.header.frame_id = stamp, WING_FRAME
         self.encoder_pub.publish(enc)
         self.wing_pub.publish(wing)
 

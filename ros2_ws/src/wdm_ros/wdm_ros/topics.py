@@ -18,6 +18,9 @@ oldest first).  A live subscriber still gets every update at the rig's 61 Hz
 lockstep speed it may skip values, and /wdm/estimates is the complete record.
 
 /wdm/ready (wdm_ros.readiness) carries the lockstep start-up handshake.
+
+Frame ids (``header.frame_id``), the same from the simulator and the hardware bridge: PITCH_FRAME on
+/wdm/encoder (the pitch axle, Theta), WING_FRAME on /wdm/wing_angle (the control wings' axle, phi).
 """
 
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
@@ -31,6 +34,9 @@ ESTIMATES_ARRAY = '/wdm/estimates_array'
 CONTROLLER_STATE = '/wdm/controller_state'
 CLOCK = '/clock'
 READY = '/wdm/ready'
+
+PITCH_FRAME = 'pitch_axle'     # EncoderReading.header.frame_id: the pitch axle (Theta)
+WING_FRAME = 'wing_axle'       # WingAngle.header.frame_id: the control wings' axle (phi)
 
 RIG_QOS_DEPTH = 1000
 

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
+from wdm_core.encoder import nearest_count
 from wdm_core.model import PlantModel, equilibrium_theta
 from wdm_core.params import load_plant_params, load_test_model
 from wdm_core.plant import Plant
@@ -76,4 +77,4 @@ class Rig:
         return live
 
     def wing_counts(self) -> int:
-        return int(round(self.phi * self.opts.wing_counts_per_rev / (2.0 * math.pi)))
+        return nearest_count(self.phi * self.opts.wing_counts_per_rev / (2.0 * math.pi))
