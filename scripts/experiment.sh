@@ -8,9 +8,10 @@
 #       f18_no_inertia | f18_adaptive | open_loop_excitation |
 #       delta_beyond | delta_high_rate_beyond | delta_large_high_rate_beyond | f18_beyond
 # Lockstep (sim time, faster than real time, deterministic) unless --realtime.  Results go to
-# DIR/<name>_<UTC timestamp>/ (DIR default: bags/): bag/ (wdm_bags record, when installed),
-# csv/ (controller_state.csv, estimates.csv, wing_cmd.csv), estimates.yaml (the final estimates: pass
-# it to --warm for a warm start), summary.json, logs/.  Prints the per-cycle summary.
+# DIR/<name>_<UTC timestamp>/ (DIR default: bags/): bag/ (wdm_bags record: the record), then from the
+# bag: csv/ (wdm_bags export: controller_state.csv, estimates.csv, wing_cmd.csv), estimates.yaml (the
+# final estimates: pass it to --warm for a warm start), summary.txt, summary.json (wdm_bags summary), logs/.
+# Prints the per-cycle summary.
 # --live: also start wdm_foxglove's foxglove_bridge (Foxglove: ws://127.0.0.1:8765); implies --realtime.
 # Uses ROS_DOMAIN_ID from the environment (a random one in 100..200 if unset).
 set -euo pipefail
@@ -91,20 +92,15 @@ if [ "$REALTIME" = 0 ]; then
     # on /wdm/ready that they matched the plant's topics and the plant's publishers matched them; the
     # controller's first step waits likewise for the plant and both recorders.  No sleeps, no log greps.
     DRIVER=$([ "$NAME" = open_loop_excitation ] && echo excitation || echo adaptive_controller)
-    BAGREC=$([ -x "$REC" ] && echo ",wdm_bag_recorder" || echo "")
-    CTL_ARGS+=(-p "ready_wait_for:=plant_sim,state_recorder$BAGREC")
-    PLANT_ARGS+=(-p "ready_wait_for:=$DRIVER$BAGREC")
+    CTL_ARGS+=(-p "ready_wait_for:=plant_sim,wdm_bag_recorder")
+    PLANT_ARGS+=(-p "ready_wait_for:=$DRIVER,wdm_bag_recorder")
 fi
 echo "[experiment] $NAME: $CYCLES cycles ($DURATION s sim time), $([ $REALTIME = 1 ] && echo 'real time' || echo lockstep), ROS_DOMAIN_ID=$ROS_DOMAIN_ID -> $RUN"
 
-# ---- recording: wdm_bags record (the bag) when installed, and the CSV recorder (used for the summary)
-if [ -x "$REC" ]; then
-    start record wdm_bags record -o "$RUN/bag" --all --experiment "$NAME" \
-        --params-file "$CFG/$NAME.yaml" --params-file "$CFG/adaptive_controller.yaml"
-else
-    echo "[experiment] wdm_bags record not installed: CSV only"
-fi
-start state_recorder wdm_controller state_recorder --ros-args -p "out_dir:=$RUN/csv"
+# ---- recording: wdm_bags record (the bag; the summary and the CSV files are made from it afterwards)
+[ -x "$REC" ] || { echo "experiment.sh: wdm_bags record is not installed ($REC); build first: bash scripts/setup.sh" >&2; exit 1; }
+start record wdm_bags record -o "$RUN/bag" --all --experiment "$NAME" \
+    --params-file "$CFG/$NAME.yaml" --params-file "$CFG/adaptive_controller.yaml"
 if [ "${LIVE:-0}" = 1 ]; then   # --live: the Foxglove bridge (wdm_foxglove), its log in logs/
     start foxglove_bridge wdm_foxglove foxglove_bridge --ros-args --params-file \
         "$ROOT/ros2_ws/install/wdm_foxglove/share/wdm_foxglove/config/foxglove_bridge.yaml"
@@ -155,7 +151,7 @@ elif [ "$NAME" = open_loop_excitation ]; then
     [ -x "$EXC" ] || { echo "experiment.sh: open_loop_excitation needs wdm_bags' excitation executable (not installed)" >&2; exit 1; }
     EXC_ARGS=(--ros-args --params-file "$CFG/$NAME.yaml" -p "duration_s:=$DURATION")
     if [ "$REALTIME" = 1 ]; then EXC_ARGS+=(-p trigger:=timer); else
-        EXC_ARGS+=(-p trigger:=sample -p use_sim_time:=true -p "ready_wait_for:=plant_sim,state_recorder$BAGREC"); fi
+        EXC_ARGS+=(-p trigger:=sample -p use_sim_time:=true -p "ready_wait_for:=plant_sim,wdm_bag_recorder"); fi
     start excitation wdm_bags excitation "${EXC_ARGS[@]}"
 else
     start controller wdm_controller adaptive_controller "${CTL_ARGS[@]}"
@@ -207,20 +203,11 @@ if [ "$NAME" != open_loop_excitation ]; then
     for log in controller; do
         if grep -q "refusing to start" "$RUN/logs/$log.log"; then cat "$RUN/logs/$log.log" >&2; exit 2; fi
     done
-    python3 - "$RUN" <<'EOF'
-import csv, sys
-from wdm_core.control import save_estimates_yaml
-run = sys.argv[1]
-rows = list(csv.DictReader(open(f'{run}/csv/estimates.csv')))
-if rows:
-    r = rows[-1]
-    save_estimates_yaml(f'{run}/estimates.yaml', {'beta': [float(r[f'beta{i}']) for i in range(4)],
-                        'inertia_ratio': float(r['inertia_ratio']), 'inertia': float(r['inertia']),
-                        'j_nom': float(r['inertia']) / float(r['inertia_ratio'])}, t=int(r['stamp_ns']) * 1e-9)
-EOF
-    python3 -m wdm_core.batch --summarize "$RUN/csv" | tee "$RUN/summary.txt"
-    mv "$RUN/csv/summary.json" "$RUN/summary.json"
+    # from the bag: the CSV files (wdm_bags export), the per-cycle summary and the final estimates (wdm_bags summary)
+    "$ROOT/scripts/run_node.sh" wdm_bags export "$RUN" >/dev/null
+    "$ROOT/scripts/run_node.sh" wdm_bags summary "$RUN"
 else
+    "$ROOT/scripts/run_node.sh" wdm_bags export "$RUN" >/dev/null
     echo "[experiment] open-loop excitation recorded; wing_cmd rows: $(($(wc -l < "$RUN/csv/wing_cmd.csv") - 1))"
 fi
 echo "[experiment] results in $RUN"

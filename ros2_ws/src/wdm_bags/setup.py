@@ -25,6 +25,8 @@ setup(
             'play = wdm_bags.play:main',
             'recover = wdm_bags.recover:main',
             'compare = wdm_bags.compare:main',
+            'summary = wdm_bags.summary:main',
+            'export = wdm_bags.export:main',
             'validate_model = wdm_bags.validate_model:main',
             'whatif = wdm_bags.whatif:main',
             'excitation = wdm_bags.excitation_node:main',

@@ -3,7 +3,7 @@
 <package format="3">
   <name>wdm_controller</name>
   <version>0.1.0</version>
-  <description>The WDM adaptive controller node (adaptive_controller) and a small CSV recorder (state_recorder).</description>
+  <description>The WDM adaptive controller node (adaptive_controller).</description>
   <maintainer email="wdm-rig@example.com">WDM rig team</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>

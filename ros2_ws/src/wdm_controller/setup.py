@@ -23,7 +23,6 @@ setup(
     entry_points={
         'console_scripts': [
             'adaptive_controller = wdm_controller.adaptive_controller:main',
-            'state_recorder = wdm_controller.state_recorder:main',
         ],
     },
 )

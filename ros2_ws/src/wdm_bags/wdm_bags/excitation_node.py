@@ -36,7 +36,7 @@ SPECS = [
     ParamSpec('min_subscribers', 1, 'start only once /wdm/wing_cmd has this many subscribers '
               '(plant or servo bridge, + 1 for a recorder), so no command goes unrecorded',
               0, 100),
-    ParamSpec('ready_wait_for', '', 'comma-separated node names (e.g. plant_sim,state_recorder,'
+    ParamSpec('ready_wait_for', '', 'comma-separated node names (e.g. plant_sim,'
               'wdm_bag_recorder) whose /wdm/ready announcement the first command waits for, /wdm/wing_cmd '
               'matched in both directions (wdm_ros.readiness); empty = only min_subscribers'),
 ]

@@ -1,16 +1,15 @@
-"""Integration: plant_sim, adaptive_controller and both recorders as processes in lockstep over DDS.
+"""Integration: plant_sim, adaptive_controller and the bag recorder as processes in lockstep over DDS.
 
 The start-up handshake (wdm_ros.readiness) is wired as scripts/experiment.sh wires it: the plant waits
-for the controller and the bag recorder, the controller for the plant and both recorders.
+for the controller and the bag recorder, the controller for the plant and the bag recorder.
 
 1. delta_adaptive for 3 maneuver cycles (50 s sim time): every step recorded,
    tracking error falls from cycle to cycle, the headless batch runner (wdm_core.batch, same params
    files) agrees with it to 1e-6 rad.
 2. Under load (two CPU-bound processes started by the test): 10 short runs in a row, each started from
-   scratch; every run's CSV recorder and bag hold every step (counts exact), and the batch runner agrees
-   with every run to 1e-6 rad.
+   scratch; every run's bag holds every step (counts exact; its controller streams read as wdm_bags export
+   reads them), and the batch runner agrees with every run to 1e-6 rad.
 """
-import csv
 import math
 import os
 import random
@@ -27,7 +26,6 @@ from wdm_core import batch
 ROOT = Path(__file__).resolve().parents[4]
 INSTALL = ROOT / 'ros2_ws' / 'install'
 CTL_EXE = INSTALL / 'wdm_controller' / 'lib' / 'wdm_controller' / 'adaptive_controller'
-REC_EXE = INSTALL / 'wdm_controller' / 'lib' / 'wdm_controller' / 'state_recorder'
 PLANT_EXE = INSTALL / 'wdm_plant_sim' / 'lib' / 'wdm_plant_sim' / 'plant_sim'
 BAG_EXE = INSTALL / 'wdm_bags' / 'lib' / 'wdm_bags' / 'record'
 CFG = ROOT / 'ros2_ws' / 'src' / 'wdm_controller' / 'config'
@@ -40,8 +38,8 @@ LOAD_RUNS = 10
 LOAD_DURATION = 2.0        # s of sim time per loaded run (123 steps): the start-up is what is tested
 RATE_HZ = 61.03
 
-pytestmark = pytest.mark.skipif(not (CTL_EXE.exists() and PLANT_EXE.exists()),
-                                reason='build wdm_controller and wdm_plant_sim first (scripts/setup.sh)')
+pytestmark = pytest.mark.skipif(not (CTL_EXE.exists() and PLANT_EXE.exists() and BAG_EXE.exists()),
+                                reason='build wdm_controller, wdm_plant_sim and wdm_bags first (scripts/setup.sh)')
 
 
 def _env():
@@ -74,9 +72,10 @@ def _per_cycle_rms(rows):
     return [math.degrees(math.sqrt(acc[c][1] / acc[c][0])) for c in sorted(acc)]
 
 
-def _csv(path):
-    with open(path) as fh:
-        return list(csv.DictReader(fh))
+def _bag_rows(bag_dir):
+    """{'controller_state' | 'estimates' | 'wing_cmd': [row dict]} of the bag, as wdm_bags export writes them."""
+    from wdm_bags.export import read_tables
+    return {name: [dict(zip(head, row)) for row in rows] for name, (head, rows) in read_tables(bag_dir).items()}
 
 
 def _bag_counts(bag_dir):
@@ -95,16 +94,13 @@ def _bag_counts(bag_dir):
 
 def lockstep_run(out: Path, duration: float, env) -> dict:
     """One lockstep run from scratch: every node started together, no sleeps; the handshake orders it."""
-    bag = BAG_EXE.exists()
-    logs = {n: open(out / f'{n}.log', 'w', buffering=1) for n in ('ctl', 'rec', 'bag', 'plant')}
+    logs = {n: open(out / f'{n}.log', 'w', buffering=1) for n in ('ctl', 'bag', 'plant')}
     procs = {}
     try:
-        if bag:
-            procs['bag'] = subprocess.Popen([str(BAG_EXE), '-o', str(out / 'bag'), '--all', '--compression', 'none'],
-                                            env=env, stdout=logs['bag'], stderr=subprocess.STDOUT)
-        procs['rec'] = subprocess.Popen([str(REC_EXE), '--ros-args', '-p', f'out_dir:={out}/csv'], env=env,
-                                        stdout=logs['rec'], stderr=subprocess.STDOUT)
-        wait_ctl = 'plant_sim,state_recorder' + (',wdm_bag_recorder' if bag else '')
+        procs['bag'] = subprocess.Popen([str(BAG_EXE), '-o', str(out / 'bag'), '--all', '--compression', 'none',
+                                         '--params-file', str(EXP), '--params-file', str(CFG / 'adaptive_controller.yaml')],
+                                        env=env, stdout=logs['bag'], stderr=subprocess.STDOUT)
+        wait_ctl = 'plant_sim,wdm_bag_recorder'
         procs['ctl'] = subprocess.Popen(
             [str(CTL_EXE), '--ros-args', '--params-file', str(CFG / 'adaptive_controller.yaml'),
              '--params-file', str(EXP), '-p', f'ready_wait_for:={wait_ctl}'],
@@ -113,14 +109,14 @@ def lockstep_run(out: Path, duration: float, env) -> dict:
         plant = subprocess.run(
             [str(PLANT_EXE), '--ros-args', '--params-file', str(PLANT_CFG), '--params-file', str(EXP),
              '-p', f'max_sim_time_s:={duration}',
-             '-p', 'ready_wait_for:=adaptive_controller' + (',wdm_bag_recorder' if bag else '')],
+             '-p', 'ready_wait_for:=adaptive_controller,wdm_bag_recorder'],
             env=env, stdout=logs['plant'], stderr=subprocess.STDOUT, timeout=90)
         wall = time.monotonic() - t0
     finally:
         # the controller first: it waits until every reader acknowledged its messages; then the recorders
         if 'ctl' in procs:
             _stop(procs['ctl'])
-        recorders = [procs[n] for n in ('rec', 'bag') if n in procs]
+        recorders = [procs[n] for n in ('bag',) if n in procs]
         for p in recorders:
             if p.poll() is None:
                 p.send_signal(signal.SIGTERM)
@@ -129,10 +125,10 @@ def lockstep_run(out: Path, duration: float, env) -> dict:
         for fh in logs.values():
             fh.close()
     assert plant.returncode == 0, (out / 'plant.log').read_text()
-    counts, run_wall = _bag_counts(out / 'bag') if bag else (None, wall)
-    return {'rows': _csv(out / 'csv' / 'controller_state.csv'), 'cmds': _csv(out / 'csv' / 'wing_cmd.csv'),
-            'ests': _csv(out / 'csv' / 'estimates.csv'), 'wall': wall, 'run_wall': run_wall, 'out': out,
-            'bag': counts}
+    counts, run_wall = _bag_counts(out / 'bag')
+    rows = _bag_rows(out / 'bag')
+    return {'rows': rows.get('controller_state', []), 'cmds': rows.get('wing_cmd', []),
+            'ests': rows.get('estimates', []), 'wall': wall, 'run_wall': run_wall, 'out': out, 'bag': counts}
 
 
 def _worst_vs_batch(rows, res) -> float:
@@ -154,10 +150,9 @@ def _batch(duration):
 def _assert_complete(run, steps):
     for key in ('rows', 'cmds', 'ests'):
         assert len(run[key]) == steps, (key, len(run[key]), steps, run['out'])
-    if run['bag'] is not None:
-        for topic in ('/wdm/encoder', '/wdm/wing_angle', '/clock', '/wdm/wing_cmd', '/wdm/controller_state',
-                      '/wdm/estimates'):
-            assert run['bag'].get(topic) == steps, (topic, run['bag'], steps, run['out'])
+    for topic in ('/wdm/encoder', '/wdm/wing_angle', '/clock', '/wdm/wing_cmd', '/wdm/controller_state',
+                  '/wdm/estimates'):
+        assert run['bag'].get(topic) == steps, (topic, run['bag'], steps, run['out'])
 
 
 @pytest.fixture(scope='module')
@@ -177,9 +172,49 @@ def test_every_step_recorded_and_tracking_error_falls(long_run):
     assert rms[1] < rms[0], rms
 
 
-def test_batch_runner_agrees_with_lockstep_ros_run(long_run):
-    worst = _worst_vs_batch(long_run['rows'], _batch(DURATION))
+@pytest.fixture(scope='module')
+def long_batch():
+    return _batch(DURATION)
+
+
+def test_batch_runner_agrees_with_lockstep_ros_run(long_run, long_batch):
+    worst = _worst_vs_batch(long_run['rows'], long_batch)
     assert worst <= 1e-6, worst
+
+
+def test_compare_on_the_run_reports_the_batch_runners_metrics(long_run, long_batch, tmp_path):
+    """One definition (wdm_core.metrics): compare on the lockstep run's bag and wdm_batch on the same
+    configuration report the same per-cycle RMS/max, steady-state RMS and time to steady state."""
+    import json
+    from wdm_bags import compare
+    assert compare.main([str(long_run['out'] / 'bag'), '--out', str(tmp_path), '--no-plots', '--no-progress']) == 0
+    got = json.loads((tmp_path / 'summary.json').read_text())[0]
+    ref = long_batch.metrics
+    assert [c['cycle'] for c in got['cycles']] == [c.cycle for c in ref.cycles]
+    for c, r in zip(got['cycles'], ref.cycles):
+        assert c['rms_error_deg'] == pytest.approx(r.rms_error_deg, abs=1e-6)
+        assert c['max_error_deg'] == pytest.approx(r.max_error_deg, abs=1e-6)
+        assert c['complete'] == r.complete
+    assert got['steady_state_rms_deg'] == pytest.approx(ref.steady_state_rms_deg, abs=1e-6)
+    assert got['definitions']['period_s'] == 16.7           # from the run configuration the bag carries
+    t_ss = ref.time_to_steady_state_s
+    assert (got['time_to_steady_state_s'] is None) == (t_ss is None)
+    if t_ss is not None:
+        assert got['time_to_steady_state_s'] == pytest.approx(t_ss, abs=1e-6)
+
+
+def test_plant_frame_ids_are_the_shared_constants(long_run):
+    """plant_sim stamps its samples with wdm_ros.topics' frame ids, the ones the hardware bridge uses."""
+    from wdm_bags.bagfile import BagReader
+    from wdm_bags.decode import typestore_for
+    from wdm_ros.topics import PITCH_FRAME, WING_FRAME
+    reader = BagReader(long_run['out'] / 'bag')
+    store = typestore_for(reader.topics.values())
+    frames = {}
+    for item in reader.messages(topics=['/wdm/encoder', '/wdm/wing_angle']):
+        msgtype = reader.topics[item.topic].msgtype
+        frames.setdefault(item.topic, set()).add(store.deserialize_cdr(item.data, msgtype).header.frame_id)
+    assert frames == {'/wdm/encoder': {PITCH_FRAME}, '/wdm/wing_angle': {WING_FRAME}}
 
 
 def test_ten_lockstep_runs_under_load_record_every_step(tmp_path, cpu_load):

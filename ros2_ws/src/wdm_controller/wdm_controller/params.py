@@ -55,7 +55,7 @@ SPECS = [
     ParamSpec('stale_periods', D['stale_periods'], 'A sample older than this many periods is stale '
               '(timer trigger): hold safe_phi_deg', 0.5, 1000.0),
     ParamSpec('ready_wait_for', D['ready_wait_for'], "trigger 'sample' (lockstep): comma-separated node names "
-              '(e.g. plant_sim,state_recorder,wdm_bag_recorder) whose /wdm/ready announcement the first step '
+              '(e.g. plant_sim,wdm_bag_recorder) whose /wdm/ready announcement the first step '
               'waits for, every output topic matched in both directions (wdm_ros.readiness); empty = at once'),
     # input guard and fault/resume protocol (wdm_core/input_guard.py, wdm_core/resume.py)
     ParamSpec('theta_min_deg', D['theta_min_deg'], 'Plausible pitch range, lower end: a sample below is rejected, '

@@ -57,32 +57,24 @@ def test_cli_writes_results(tmp_path, capsys):
     assert batch.main(['--experiment', 'nope']) == 2
 
 
-def test_summarize_recording_matches_the_run_it_recorded(tmp_path):
-    """The per-cycle summary of a recording (state_recorder's CSV layout) equals the batch runner's own."""
-    import csv as _csv
+def test_summary_of_a_recording_matches_the_run_it_recorded():
+    """The per-cycle summary of a recorded run (the streams wdm_bags' summary reads from the bag) equals the
+    batch runner's own: per-cycle RMS, updates, saturated steps, steady state."""
     from wdm_core import batch as _batch
     cfg = Path(__file__).resolve().parents[2] / 'wdm_controller' / 'config'
     plant_cfg = Path(__file__).resolve().parents[2] / 'wdm_plant_sim' / 'config' / 'plant_sim.yaml'
     files = [str(plant_cfg), str(cfg / 'adaptive_controller.yaml'), str(cfg / 'delta_adaptive.yaml')]
     res = _batch.run(_batch.merged_params(files, 'plant_sim'),
                      _batch.merged_params(files, 'adaptive_controller'), duration=2 * 16.7)
-    with open(tmp_path / 'controller_state.csv', 'w', newline='') as fh:
-        w = _csv.writer(fh)
-        w.writerow(['stamp_ns', 'e', 'maneuver_cycle'])
-        w.writerows([r['stamp_ns'], r['e'], r['cycle']] for r in res.rows)
-    with open(tmp_path / 'estimates.csv', 'w', newline='') as fh:
-        w = _csv.writer(fh)
-        w.writerow(['stamp_ns', 'beta0', 'beta1', 'beta2', 'beta3', 'inertia_ratio'])
-        w.writerows([r['stamp_ns'], r['beta0'], r['beta1'], r['beta2'], r['beta3'], r['inertia_ratio']]
-                    for r in res.rows)
-    with open(tmp_path / 'wing_cmd.csv', 'w', newline='') as fh:
-        w = _csv.writer(fh)
-        w.writerow(['stamp_ns', 'saturated'])
-        w.writerows([r['stamp_ns'], int(r['saturated'])] for r in res.rows)
-    rec = _batch.summarize_recording(str(tmp_path))
+    n_beta = len(res.cycles[0].beta)
+    rec = _batch.summarize_steps(
+        [(r['stamp_ns'], r['e'], r['cycle']) for r in res.rows],
+        [(r['stamp_ns'], [r[f'beta{i}'] for i in range(n_beta)], r['inertia_ratio']) for r in res.rows],
+        [r['stamp_ns'] for r in res.rows if r['saturated']], 16.7)
     assert [c.cycle for c in rec.cycles] == [c.cycle for c in res.cycles]
     for mine, theirs in zip(rec.cycles, res.cycles):
         assert mine.updates == theirs.updates > 0
         assert mine.saturated == theirs.saturated
         if theirs.rms_deg == theirs.rms_deg:
             assert abs(mine.rms_deg - theirs.rms_deg) < 1e-9
+    assert rec.steady_state() == pytest.approx(res.steady_state(), abs=1e-9)

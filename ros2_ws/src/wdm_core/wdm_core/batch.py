@@ -34,6 +34,7 @@ from typing import Any, Iterable, Optional, Sequence
 from wdm_core.control import (AdaptiveController, StepResult, load_params_yaml, save_estimates_yaml,
                               settings_from_params)
 from wdm_core.errors import ConfigError
+from wdm_core.metrics import ABS_TOL_DEG, REL_TOL, RunMetrics, run_metrics
 from wdm_core.sim_config import build_plant, plant_sim_config
 
 #: Experiments of issue 3 (files ``<name>.yaml`` in wdm_controller's config/).
@@ -41,26 +42,6 @@ EXPERIMENTS = ('delta_nonadaptive', 'delta_adaptive', 'delta_high_rate', 'delta_
                'f18_no_inertia', 'f18_adaptive',
                # issue 11: the same maneuvers and test models with the best law and options found (docs/controller.md)
                'delta_beyond', 'delta_high_rate_beyond', 'delta_large_high_rate_beyond', 'f18_beyond')
-
-
-def steady_state(rms_deg: Sequence[float], t_end: Sequence[float], tol_deg: float = 0.05,
-                 rel: float = 0.15) -> tuple[float, float]:
-    """(steady-state RMS (deg): mean of the last two full cycles, time to steady state (s)).
-
-    rms_deg: per-cycle RMS (deg, NaN = not a full cycle), t_end: each cycle's end time (s).
-    Time to steady state: the start of the first cycle from which every cycle's RMS stays within
-    rel*steady + tol_deg of the steady value (0.0 when the first cycle already is).
-    """
-    full = [(r, t) for r, t in zip(rms_deg, t_end) if r == r]
-    if not full:
-        return math.nan, math.nan
-    tail = full[-2:]
-    steady = sum(r for r, _ in tail) / len(tail)
-    bound = steady * (1.0 + rel) + tol_deg
-    start = len(full) - 1
-    while start > 0 and full[start - 1][0] <= bound:
-        start -= 1
-    return steady, (full[start - 1][1] if start > 0 else 0.0)
 
 
 @dataclass
@@ -86,14 +67,14 @@ class BatchResult:
     cycles: list[CycleStats] = field(default_factory=list)
     estimates: dict[str, Any] = field(default_factory=dict)
     steps: int = 0
+    metrics: Optional[RunMetrics] = None     # wdm_core.metrics of the run (the one definition)
 
-    def steady_state(self, tol_deg: float = 0.05, rel: float = 0.15) -> tuple[float, float]:
-        """(steady-state RMS (deg): mean of the last two cycles, time to steady state (s)).
-
-        Time to steady state: the start of the first cycle from which every cycle's RMS stays within
-        rel*steady + tol_deg of the steady value (0.0 when the first cycle already is).
-        """
-        return steady_state([c.rms_deg for c in self.cycles], [c.t_end for c in self.cycles], tol_deg, rel)
+    def steady_state(self) -> tuple[float, float]:
+        """(steady-state RMS (deg), time to steady state (s; NaN = never)), as wdm_core.metrics defines them."""
+        if self.metrics is None:
+            return math.nan, math.nan
+        t_ss = self.metrics.time_to_steady_state_s
+        return self.metrics.steady_state_rms_deg, (math.nan if t_ss is None else t_ss)
 
 
 def merged_params(files: Sequence[str], node: str, overrides: Optional[dict[str, Any]] = None) -> dict[str, Any]:
@@ -158,6 +139,9 @@ def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duratio
     plant = build_plant(pcfg)
     result = BatchResult()
     acc: dict[int, list[float]] = {}
+    ts: list[float] = []
+    es: list[float] = []
+    cs: list[int] = []
     k = 0
     t_start_ns: Optional[int] = None
     while True:
@@ -167,6 +151,9 @@ def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duratio
             t_start_ns = ns
         res = ctl.step((ns - t_start_ns) * 1e-9, s.theta_measured, True)
         _accumulate(acc, res, s.theta_true)
+        ts.append(res.t)
+        es.append(res.e)
+        cs.append(res.cycle)
         if keep_rows:
             result.rows.append(_row(ns, res, s.theta_true, s.phi_measured))
         t_next = (k + 1) * pcfg.step_period
@@ -176,14 +163,16 @@ def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duratio
         k += 1
     result.steps = k + 1
     period = ctl.trajectory.params.period
-    for c in sorted(acc):
+    result.metrics = run_metrics(ts, es, cs, period)
+    for cm in result.metrics.cycles:
+        c = cm.cycle
         a = acc[c]
         n = a[0]
-        full = (c + 1) * period <= duration + 1e-9
+        full = cm.complete
         result.cycles.append(CycleStats(
             cycle=c, t_end=min((c + 1) * period, duration),
-            rms_deg=math.degrees(math.sqrt(a[1] / n)) if full else math.nan,
-            max_deg=math.degrees(a[2]) if full else math.nan,
+            rms_deg=cm.rms_error_deg if full else math.nan,
+            max_deg=cm.max_error_deg if full else math.nan,
             rms_true_deg=math.degrees(math.sqrt(a[3] / n)) if full else math.nan,
             saturated=int(a[4]), updates=int(a[5]), beta=tuple(a[6]), inertia_ratio=a[7]))
     result.estimates = ctl.estimates()
@@ -191,10 +180,8 @@ def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duratio
 
 
 def _accumulate(acc: dict[int, list], res: StepResult, theta_true: float) -> None:
-    a = acc.setdefault(res.cycle, [0, 0.0, 0.0, 0.0, 0, 0, (), 1.0])
+    a = acc.setdefault(res.cycle, [0, 0.0, 0.0, 0.0, 0, 0, (), 1.0])   # count, -, -, sum (theta_d - theta_true)^2, ...
     a[0] += 1
-    a[1] += res.e * res.e
-    a[2] = max(a[2], abs(res.e))
     a[3] += (res.theta_d - theta_true) ** 2
     a[4] += res.saturated
     a[5] += res.updated
@@ -237,6 +224,10 @@ def summary_dict(result: BatchResult) -> dict[str, Any]:
                         'beta': list(c.beta), 'inertia_ratio': c.inertia_ratio} for c in result.cycles]}
 
 
+def _reached(t_ss: float) -> str:
+    return f'reached at {t_ss:.1f} s' if math.isfinite(t_ss) else 'not reached (the last window is above the bound)'
+
+
 def format_summary(name: str, result: BatchResult) -> str:
     """Human-readable per-cycle table (deg) and the final estimates."""
     lines = [f'{name}: {result.steps} steps',
@@ -248,64 +239,49 @@ def format_summary(name: str, result: BatchResult) -> str:
     steady, t_ss = result.steady_state()
     tail = [c.rms_true_deg for c in result.cycles if c.rms_true_deg == c.rms_true_deg][-2:]
     true = sum(tail) / len(tail) if tail else math.nan
-    lines.append(f' steady-state rms {steady:.3f} deg (true angle {true:.3f} deg), reached at {t_ss:.1f} s; '
+    lines.append(f' steady-state rms {steady:.3f} deg (true angle {true:.3f} deg), {_reached(t_ss)}; '
                  f'estimates {result.estimates}')
     return '\n'.join(lines)
 
 
-def summarize_recording(directory: str, period: float = 16.7) -> BatchResult:
-    """Per-cycle statistics from a recorded run (state_recorder's controller_state.csv, estimates.csv, wing_cmd.csv).
+def summarize_steps(state: Sequence[tuple[int, float, int]],
+                    estimates: Sequence[tuple[int, Sequence[float], float]],
+                    saturated: Iterable[int], period: float) -> BatchResult:
+    """Per-cycle statistics of a recorded run (wdm_bags' ``summary`` reads them from the bag).
 
-    Cycles come from the maneuver_cycle field; a cycle counts as full when the next one follows it or it
-    spans at least 99 % of ``period`` (s).  Rows of a held safe command (e = NaN) are left out.
-    Estimates per cycle are the last ones stamped in it; a step counts as an update when its estimates
-    differ from the previous step's, as saturated when its wing command says so.
+    state: (stamp ns, e rad (NaN = safe hold), maneuver cycle) per control step; estimates: (stamp ns, beta
+    (N m), inertia ratio) per estimates message; saturated: stamps (ns) of saturated wing commands; period: the
+    maneuver period (s).  The numbers are wdm_core.metrics' (a cycle counts when it is complete; safe-hold steps
+    are not errors).  Estimates per cycle are the last ones stamped in it; a step counts as an update when its
+    estimates differ from the previous step's, as saturated when its wing command says so.
     """
-    state_path = os.path.join(directory, 'controller_state.csv')
-    if not os.path.isfile(state_path):
-        raise ConfigError('recording', f'no controller_state.csv in {directory!r}')
-    est: dict[int, tuple[tuple[float, ...], float]] = {}
-    est_rows = []
-    est_path = os.path.join(directory, 'estimates.csv')
-    if os.path.isfile(est_path):
-        with open(est_path, encoding='utf-8') as fh:
-            est_rows = [(int(r['stamp_ns']), tuple(float(r[f'beta{i}']) for i in range(4)), float(r['inertia_ratio']))
-                        for r in csv.DictReader(fh)]
-    by_stamp = {ns: (b, lam) for ns, b, lam in est_rows}
+    est_rows = sorted(estimates, key=lambda r: r[0])
+    by_stamp = {ns: (tuple(b), lam) for ns, b, lam in est_rows}
     # an update is a step whose estimates differ from the previous step's
-    updated = {ns for (_, b0, l0), (ns, b, lam) in zip(est_rows, est_rows[1:]) if (b, lam) != (b0, l0)}
-    saturated: set[int] = set()
-    cmd_path = os.path.join(directory, 'wing_cmd.csv')
-    if os.path.isfile(cmd_path):
-        with open(cmd_path, encoding='utf-8') as fh:
-            saturated = {int(r['stamp_ns']) for r in csv.DictReader(fh) if int(r['saturated'])}
-    acc: dict[int, list[Any]] = {}
-    t0: Optional[int] = None
-    with open(state_path, encoding='utf-8') as fh:
-        for r in csv.DictReader(fh):
-            e = float(r['e'])
-            if e != e:      # a held safe command (no sample) carries NaN
-                continue
-            ns = int(r['stamp_ns'])
-            t0 = ns if t0 is None else t0
-            c = int(r['maneuver_cycle'])
-            a = acc.setdefault(c, [0, 0.0, 0.0, ns, ns, 0, 0])
-            a[0] += 1
-            a[1] += e * e
-            a[2] = max(a[2], abs(e))
-            a[4] = ns
-            a[5] += ns in saturated
-            a[6] += ns in updated
-            if ns in by_stamp:
-                est[c] = by_stamp[ns]
-    result = BatchResult(steps=sum(a[0] for a in acc.values()))
-    for c in sorted(acc):
-        n, sq, mx, first, last, n_sat, n_upd = acc[c]
-        full = c != max(acc) or (last - first) * 1e-9 >= 0.99 * period - 0.05   # followed by the next cycle
-        beta, lam = est.get(c, ((math.nan,) * 4, math.nan))
-        result.cycles.append(CycleStats(cycle=c, t_end=(last - (t0 or 0)) * 1e-9,
-                                        rms_deg=math.degrees(math.sqrt(sq / n)) if full else math.nan,
-                                        max_deg=math.degrees(mx) if full else math.nan, rms_true_deg=math.nan,
+    updated = {ns for (_, b0, l0), (ns, b, lam) in zip(est_rows, est_rows[1:])
+               if (tuple(b), lam) != (tuple(b0), l0)}
+    sat = set(saturated)
+    est: dict[int, tuple[tuple[float, ...], float]] = {}
+    acc: dict[int, list[int]] = {}
+    state = sorted(state, key=lambda r: r[0])
+    for ns, e, c in state:
+        a = acc.setdefault(c, [0, 0])
+        if e == e:
+            a[0] += ns in sat
+            a[1] += ns in updated
+        if ns in by_stamp:
+            est[c] = by_stamp[ns]
+    t0 = state[0][0] if state else 0
+    m = run_metrics([(ns - t0) * 1e-9 for ns, _, _ in state], [e for _, e, _ in state], [c for _, _, c in state],
+                    period)
+    result = BatchResult(steps=sum(cm.samples for cm in m.cycles), metrics=m)
+    n_beta = len(est_rows[-1][1]) if est_rows else 0
+    for cm in m.cycles:
+        n_sat, n_upd = acc[cm.cycle]
+        beta, lam = est.get(cm.cycle, ((math.nan,) * n_beta, math.nan))
+        result.cycles.append(CycleStats(cycle=cm.cycle, t_end=cm.t_end_s,
+                                        rms_deg=cm.rms_error_deg if cm.complete else math.nan,
+                                        max_deg=cm.max_error_deg if cm.complete else math.nan, rms_true_deg=math.nan,
                                         saturated=n_sat, updates=n_upd, beta=beta, inertia_ratio=lam))
     if est_rows:
         _, b, lam = est_rows[-1]
@@ -323,7 +299,9 @@ def format_markdown(name: str, result: BatchResult) -> str:
         lines.append(f'| {c.cycle} | {c.t_end:.1f} | {c.rms_deg:.3f} | {c.max_deg:.3f} | '
                      + ', '.join(f'{b:+.3f}' for b in c.beta) + f' | {c.inertia_ratio:.3f} |')
     steady, t_ss = result.steady_state()
-    lines += ['', f'steady-state RMS {steady:.3f} deg (mean of the last two cycles), reached at {t_ss:.1f} s', '']
+    lines += ['', f'steady-state RMS {steady:.3f} deg (mean of the last two cycles), {_reached(t_ss)} '
+              f'(wdm_core.metrics: every one-period window from then on within {100 * REL_TOL:.0f} % + '
+              f'{ABS_TOL_DEG} deg of it)', '']
     return '\n'.join(lines)
 
 
@@ -350,7 +328,6 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument('--sweep', action='append', default=[], help='controller key=v1,v2,... or key=v1;v2 for list values (grid over all)')
     ap.add_argument('--warm', help='estimates YAML to start from (sets estimates_file)')
     ap.add_argument('--out', help='directory for steps.csv, summary.json, estimates.yaml')
-    ap.add_argument('--summarize', metavar='DIR', help='only summarize a recorded run (state_recorder CSVs)')
     ap.add_argument('--markdown', action='store_true', help='print the per-cycle table as Markdown')
     from wdm_core import robustness
     robustness.add_arguments(ap)
@@ -358,12 +335,6 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     try:
         if args.robustness:
             return robustness.main_matrix(args, _parse_sets(args.set))
-        if args.summarize:
-            rec = summarize_recording(args.summarize)
-            print((format_markdown if args.markdown else format_summary)(args.summarize, rec))
-            with open(os.path.join(args.summarize, 'summary.json'), 'w', encoding='utf-8') as fh:
-                json.dump(summary_dict(rec), fh, indent=1)
-            return 0
         files = experiment_files(args.experiment) if args.experiment else []
         files += [find_config(p) for p in args.params]
         if not files:

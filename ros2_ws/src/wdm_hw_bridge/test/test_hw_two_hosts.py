@@ -12,7 +12,6 @@ controller leaves its safe hold and the bridge receives active commands again.
 Needs root (ip netns); skipped with the reason otherwise.
 """
 
-import csv
 import json
 import math
 import os
@@ -39,7 +38,7 @@ PERIOD = 1.0 / 61.03
 
 try:
     CONTROLLER = executable('adaptive_controller', 'wdm_controller')
-    RECORDER = executable('state_recorder', 'wdm_controller')
+    RECORDER = executable('record', 'wdm_bags')
     from wdm_core import batch
     CONFIGS = batch.experiment_files('delta_adaptive')
     from ament_index_python.packages import get_package_share_directory
@@ -127,9 +126,11 @@ def test_discovery_across_the_link(two_hosts, tmp_path, mode):
             stop(p)
 
 
-def recorder_rows(path):
-    with open(path, newline='') as fh:
-        return [{k: int(v) if k == 'stamp_ns' else float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+def recorder_rows(bag, name):
+    """The bag's rows of one stream as wdm_bags export writes them (controller_state, wing_cmd), as dicts."""
+    from wdm_bags.export import read_tables
+    head, rows = read_tables(bag)[name]
+    return [{k: int(v) if k == 'stamp_ns' else float(v) for k, v in zip(head, row)} for row in rows]
 
 
 @pytest.mark.faults
@@ -152,7 +153,7 @@ def test_closed_loop_across_two_hosts_and_a_1s_link_cut(two_hosts, tmp_path):
     procs = []
     try:
         procs.append(on(0, [sys.executable, PROBE, str(probe_out)], tmp_path / 'probe.log'))
-        procs.append(on(1, [RECORDER, '--ros-args', '-p', f'out_dir:={rec_dir}'], tmp_path / 'recorder.log'))
+        procs.append(on(1, [RECORDER, '-o', str(rec_dir / 'bag'), '--all'], tmp_path / 'recorder.log'))
         procs.append(on(1, [CONTROLLER, '--ros-args', '--params-file', CONFIGS[1], '--params-file', CONFIGS[2],
                             '-p', 'trigger:=timer', '-p', 'use_sim_time:=false'], tmp_path / 'controller.log'))
         info = json.loads((hw / 'emulator.json').read_text())
@@ -221,8 +222,8 @@ def test_closed_loop_across_two_hosts_and_a_1s_link_cut(two_hosts, tmp_path):
     assert t_safe < COMMAND_TIMEOUT_S + abs(math.degrees(phi_before)) / SLEW_DEG_S + 0.3
 
     # the controller held safe while cut off: its commands during the cut are the safe command
-    state = recorder_rows(rec_dir / 'controller_state.csv')
-    cmds = recorder_rows(rec_dir / 'wing_cmd.csv')
+    state = recorder_rows(rec_dir / 'bag', 'controller_state')
+    cmds = recorder_rows(rec_dir / 'bag', 'wing_cmd')
     during = [r for r in state if cut_ns + 0.3e9 < r['stamp_ns'] < up_ns]
     assert during and all(math.isnan(r['xi']) for r in during), 'the controller did not hold safe during the cut'
     assert all(r['phi'] == 0.0 for r in cmds if cut_ns + 0.3e9 < r['stamp_ns'] < up_ns)
@@ -236,7 +237,7 @@ def test_closed_loop_across_two_hosts_and_a_1s_link_cut(two_hosts, tmp_path):
     assert all(b > a for a, b in zip(before, before[1:]))
     recorded = {r['stamp_ns'] for r in cmds}
     seen = {m['stamp'] for m in msgs if m['kind'] == 'cmd' and before[0] <= m['stamp'] < cut_ns}
-    assert seen and seen <= recorded, f'{len(seen - recorded)} commands before the cut missing in wing_cmd.csv'
+    assert seen and seen <= recorded, f'{len(seen - recorded)} commands before the cut missing in the bag'
 
     # after the link returns the controller leaves its safe hold and the bridge gets active commands
     # (the resume protocol of issue 10 point 3 is someone else's; this is what holds without it)

@@ -12,7 +12,6 @@ NODES = [
     ('wdm_controller', 'adaptive_controller', ('rate_h', 'rate_hz'), ('safe_phi', 'safe_phi_deg')),
     ('wdm_hw_bridge', 'hw_bridge', ('safe_phi', 'safe_phi_deg'), ('comand_timeout_s', 'command_timeout_s')),
     ('wdm_bags', 'excitation', ('duration', 'duration_s'), ('offset', 'offset_deg')),
-    ('wdm_controller', 'state_recorder', ('outdir', 'out_dir'), ('out_dirr', 'out_dir')),
 ]
 
 
@@ -37,8 +36,7 @@ def run(cmd, tmp_path):
 def test_misspelt_parameters_refuse_start(tmp_path, package, name, cli, infile):
     params = tmp_path / 'params.yaml'
     params.write_text(f'{name}:\n  ros__parameters:\n    use_sim_time: false\n    {infile[0]}: 1.0\n')
-    extra = ['-p', f'out_dir:={tmp_path}'] if name == 'state_recorder' else []
-    out = run([executable(package, name), '--ros-args', '--params-file', str(params), *extra,
+    out = run([executable(package, name), '--ros-args', '--params-file', str(params),
                '-p', f'{cli[0]}:=2.0'], tmp_path)
     assert out.returncode == 2, out.stderr[-2000:]
     assert f"'{cli[0]}' (closest declared parameter: '{cli[1]}')" in out.stderr

@@ -8,7 +8,7 @@ between, so a recording lost its first steps under load even after a 1 s settle.
 The handshake checks every writer -> reader edge from both ends:
 
 * Reader side -- :class:`Announcer`.  plant_sim, adaptive_controller, the excitation node,
-  state_recorder and the bag recorder announce, on the latched topic
+  and the bag recorder announce, on the latched topic
   ``/wdm/ready`` (std_msgs/String, JSON; RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1 per node),
   their node name and, for each topic subscribed, how many publishers its subscription
   has matched (``Subscription.get_publisher_count()``, the reader's own match state).  It
@@ -71,7 +71,7 @@ def parse_wait_for(text: str) -> List[str]:
     for n in names:
         if not n.replace('_', 'a').isalnum() or n[0].isdigit():
             raise ValueError(f"{n!r} is not a ROS node name (give node names, comma-separated, "
-                             f"e.g. 'adaptive_controller,state_recorder')")
+                             f"e.g. 'adaptive_controller,wdm_bag_recorder')")
     return names
 
 
