@@ -27,9 +27,9 @@ setup(
             'compare = wdm_bags.compare:main',
             'summary = wdm_bags.summary:main',
             'export = wdm_bags.export:main',
-            'validate_model = wdm_bags.validate_model:main',
+            'validate_model = wdm_bags.moved:validate_model',   # moved to wdm_experiments
             'whatif = wdm_bags.whatif:main',
-            'excitation = wdm_bags.excitation_node:main',
+            'excitation = wdm_bags.moved:excitation',   # moved to wdm_experiments
         ],
     },
 )

@@ -17,7 +17,6 @@ import importlib
 import signal
 import sys
 import time
-from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
 from . import bagfile as bf
