@@ -1,6 +1,13 @@
-"""Shared fixtures of the wdm_hw_bridge tests."""
+"""Shared fixtures of the wdm_hw_bridge tests; this directory's helper modules (hw_harness, the test-only
+loopback backend) importable by name (pytest runs with --import-mode=importlib, which adds no test directory
+to sys.path)."""
+
+import sys
+from pathlib import Path
 
 import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
 @pytest.fixture

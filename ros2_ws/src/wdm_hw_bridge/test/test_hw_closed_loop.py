@@ -16,7 +16,7 @@ from wdm_msgs.msg import ControllerState
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
 
-from wdm_hw_bridge.emulator.harness import child_env, executable, pick_domain_id, read_state, start_emulator, stop
+from hw_harness import child_env, executable, pick_domain_id, read_state, start_emulator, stop
 
 PERIOD = 16.7          # s, one maneuver
 WINDOW = (4.0, PERIOD)  # s of controller time: after the initial hold's transient

@@ -31,7 +31,7 @@ from wdm_msgs.msg import ControllerState, ParameterEstimates
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
 
-from wdm_hw_bridge.emulator.harness import (child_env, executable, pick_domain_id, read_state, request_fault,
+from hw_harness import (child_env, executable, pick_domain_id, read_state, request_fault,
                                             start_emulator, stop)
 
 PERIOD = 16.7          # s, one maneuver

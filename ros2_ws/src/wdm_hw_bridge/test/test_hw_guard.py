@@ -19,7 +19,7 @@ import pytest
 import rclpy
 
 from wdm_hw_bridge import guard
-from wdm_hw_bridge.emulator.harness import child_env, pick_domain_id, read_state, start_emulator, stop
+from hw_harness import child_env, pick_domain_id, read_state, start_emulator, stop
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[4] / 'bench'))
 import guard_bench as gb  # noqa: E402

@@ -12,7 +12,7 @@ from wdm_hw_bridge.backends.maestro import MaestroServo, set_target_bytes
 from wdm_hw_bridge.backends.sysfs import SysfsBackend
 from wdm_hw_bridge.bridge import Bridge
 from wdm_hw_bridge.config import config_from_params
-from wdm_hw_bridge.emulator.harness import SERVO, EmulatorThread, faults, make_rig
+from hw_harness import SERVO, EmulatorThread, faults, make_rig
 from wdm_hw_bridge.emulator.maestro import ERR_PROTOCOL, MaestroEmulator
 from wdm_hw_bridge.emulator.sysfs_tree import SysfsTree
 

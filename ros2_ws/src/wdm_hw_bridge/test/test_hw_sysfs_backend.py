@@ -9,7 +9,7 @@ import pytest
 from wdm_hw_bridge.backends.base import BackendError
 from wdm_hw_bridge.backends.sysfs import SysfsBackend
 from wdm_hw_bridge.config import config_from_params
-from wdm_hw_bridge.emulator.harness import SERVO, EmulatorThread, faults, make_rig, run_for
+from hw_harness import SERVO, EmulatorThread, faults, make_rig, run_for
 from wdm_hw_bridge.emulator.sysfs_tree import SysfsTree
 
 

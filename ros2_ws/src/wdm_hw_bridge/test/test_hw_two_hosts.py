@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pytest
 
-from wdm_hw_bridge.emulator.harness import executable, pick_domain_id, stop
+from hw_harness import executable, pick_domain_id, stop
 
 DOMAIN = pick_domain_id()
 ADDR = ('10.99.0.1', '10.99.0.2')          # bridge side, controller side

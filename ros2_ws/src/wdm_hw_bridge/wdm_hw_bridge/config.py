@@ -124,8 +124,10 @@ class BridgeConfig:
 
     def validate(self) -> 'BridgeConfig':
         """Raise ConfigError naming the parameter (as spelled in the YAML) if inconsistent."""
-        if self.backend not in ('serial', 'sysfs'):
-            raise ConfigError('backend', f"must be 'serial' or 'sysfs', not {self.backend!r}")
+        from .backends import REGISTRY      # the registered backends (their modules are not imported here)
+        if self.backend not in REGISTRY:
+            raise ConfigError('backend', f'must be one of {", ".join(repr(n) for n in sorted(REGISTRY))} '
+                              f'(wdm_hw_bridge.backends.REGISTRY), not {self.backend!r}')
         for name in ('encoder_direction', 'wing_direction'):
             if getattr(self, name) not in (1, -1):
                 raise ConfigError(name, 'must be +1 or -1')

@@ -1,11 +1,12 @@
-"""Run a device emulator (real pty / real directory tree) in a background thread (tests, demos)."""
+"""Test harness of the wdm_hw_bridge tests (test code, not shipped in the package): a device emulator (real
+pty / real directory tree) in a background thread, the emulator and node processes, their environment."""
 
 import threading
 import time
 
-from .faults import Faults
-from .rig import Rig, RigOptions
-from ..mapping import ServoMap
+from wdm_hw_bridge.emulator.faults import Faults
+from wdm_hw_bridge.emulator.rig import Rig, RigOptions
+from wdm_hw_bridge.mapping import ServoMap
 
 SERVO = ServoMap(1500.0, 636.62, 1000.0, 2000.0)
 
