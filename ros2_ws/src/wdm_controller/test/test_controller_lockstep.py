@@ -203,6 +203,34 @@ def test_compare_on_the_run_reports_the_batch_runners_metrics(long_run, long_bat
         assert got['time_to_steady_state_s'] == pytest.approx(t_ss, abs=1e-6)
 
 
+def test_summary_and_export_of_the_run_come_from_its_bag(long_run, long_batch, tmp_path):
+    """wdm_bags summary (what scripts/experiment.sh prints) on the run's bag gives the batch runner's per-cycle
+    table and steady state; wdm_bags export writes one CSV row per recorded message with the CSV columns."""
+    import csv
+    import json
+    from wdm_bags import export, summary
+    assert summary.main([str(long_run['out'] / 'bag'), '--out', str(tmp_path)]) == 0
+    got = json.loads((tmp_path / 'summary.json').read_text())
+    ref = batch.summary_dict(long_batch)
+    assert [c['cycle'] for c in got['cycles']] == [c['cycle'] for c in ref['cycles']]
+    for mine, theirs in zip(got['cycles'], ref['cycles']):
+        for key in ('rms_deg', 'max_deg'):
+            assert (mine[key] != mine[key] and theirs[key] != theirs[key]) or \
+                mine[key] == pytest.approx(theirs[key], abs=1e-6), (key, mine, theirs)
+        assert (mine['updates'], mine['saturated_steps']) == (theirs['updates'], theirs['saturated_steps'])
+    assert got['steady_rms_deg'] == pytest.approx(ref['steady_rms_deg'], abs=1e-6)
+    assert got['time_to_steady_s'] == pytest.approx(ref['time_to_steady_s'], abs=1e-6)
+    assert (tmp_path / 'estimates.yaml').is_file() and (tmp_path / 'summary.txt').read_text().startswith(long_run['out'].name + ':')
+    assert export.main([str(long_run['out'] / 'bag'), '--out', str(tmp_path / 'csv')]) == 0
+    steps = _steps(DURATION)
+    with open(tmp_path / 'csv' / 'controller_state.csv') as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == steps and list(rows[0])[:3] == ['stamp_ns', 'theta_d', 'theta_d_dot']
+    with open(tmp_path / 'csv' / 'estimates.csv') as fh:
+        head = next(csv.reader(fh))
+    assert head[:7] == ['stamp_ns', 'beta0', 'beta1', 'beta2', 'beta3', 'inertia_ratio', 'inertia']
+
+
 def test_plant_frame_ids_are_the_shared_constants(long_run):
     """plant_sim stamps its samples with wdm_ros.topics' frame ids, the ones the hardware bridge uses."""
     from wdm_bags.bagfile import BagReader

@@ -10,7 +10,7 @@ For dx/dt = deriv(t, x) and a step h (s):
     x(t + h) = x + h/6 (k1 + 2 k2 + 2 k3 + k4)
 
 The robustness kernel (wdm_core/vec_kernel.py) writes the same step out on flat floats for numba;
-test_kernel_agrees_with_the_batch_runner (wdm_core/test/test_core_robustness.py) holds it to the plant's.
+test_kernel_agrees_with_the_batch_runner (wdm_experiments/test/test_robustness.py) holds it to the plant's.
 """
 from __future__ import annotations
 
