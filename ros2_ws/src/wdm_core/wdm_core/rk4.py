@@ -19,13 +19,13 @@ from typing import Callable, Sequence
 Deriv = Callable[[float, Sequence[float]], Sequence[float]]
 
 
-def rk4_step(deriv: Deriv, t: float, x: Sequence[float], h: float) -> tuple[float, ...]:
+def rk4_step(deriv: Deriv, t: float, x: Sequence[float], h: float) -> list[float]:
     """The state at t + h (x's units) from x at t (s) after one RK4 step of h (s); deriv(t, x) returns dx/dt
     (x's units per second), called four times, at t, t + h/2 (twice) and t + h."""
     half = 0.5 * h
     k1 = deriv(t, x)
-    k2 = deriv(t + half, tuple(xi + half * ki for xi, ki in zip(x, k1)))
-    k3 = deriv(t + half, tuple(xi + half * ki for xi, ki in zip(x, k2)))
-    k4 = deriv(t + h, tuple(xi + h * ki for xi, ki in zip(x, k3)))
+    k2 = deriv(t + half, [xi + half * ki for xi, ki in zip(x, k1)])
+    k3 = deriv(t + half, [xi + half * ki for xi, ki in zip(x, k2)])
+    k4 = deriv(t + h, [xi + h * ki for xi, ki in zip(x, k3)])
     sixth = h / 6.0
-    return tuple(xi + sixth * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4))
+    return [xi + sixth * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
