@@ -13,7 +13,6 @@ for the controller and the bag recorder, the controller for the plant and the ba
 import math
 import os
 import random
-import signal
 import subprocess
 import sys
 import time
@@ -22,6 +21,7 @@ from pathlib import Path
 import pytest
 
 from wdm_core import batch
+from wdm_ros.supervisor import Supervisor
 
 ROOT = Path(__file__).resolve().parents[4]
 INSTALL = ROOT / 'ros2_ws' / 'install'
@@ -47,16 +47,6 @@ def _env():
     env['ROS_DOMAIN_ID'] = os.environ.get('WDM_TEST_DOMAIN_ID') or str(random.randint(100, 200))
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     return env
-
-
-def _stop(proc):
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 def _steps(duration):
@@ -93,38 +83,26 @@ def _bag_counts(bag_dir):
 
 
 def lockstep_run(out: Path, duration: float, env) -> dict:
-    """One lockstep run from scratch: every node started together, no sleeps; the handshake orders it."""
-    logs = {n: open(out / f'{n}.log', 'w', buffering=1) for n in ('ctl', 'bag', 'plant')}
-    procs = {}
-    try:
-        procs['bag'] = subprocess.Popen([str(BAG_EXE), '-o', str(out / 'bag'), '--all', '--compression', 'none',
-                                         '--params-file', str(EXP), '--params-file', str(CFG / 'adaptive_controller.yaml')],
-                                        env=env, stdout=logs['bag'], stderr=subprocess.STDOUT)
-        wait_ctl = 'plant_sim,wdm_bag_recorder'
-        procs['ctl'] = subprocess.Popen(
-            [str(CTL_EXE), '--ros-args', '--params-file', str(CFG / 'adaptive_controller.yaml'),
-             '--params-file', str(EXP), '-p', f'ready_wait_for:={wait_ctl}'],
-            env=env, stdout=logs['ctl'], stderr=subprocess.STDOUT)
+    """One lockstep run from scratch: every node started together (by the supervisor), no sleeps; the
+    handshake orders it.  A node that dies meanwhile fails the run at once, with its log's tail."""
+    with Supervisor(out, env) as sup:
+        sup.start('bag', 'wdm_bags', 'record', ['-o', out / 'bag', '--all', '--compression', 'none',
+                                                '--params-file', EXP, '--params-file', CFG / 'adaptive_controller.yaml'])
+        ctl = sup.start('ctl', 'wdm_controller', 'adaptive_controller',
+                        ['--ros-args', '--params-file', CFG / 'adaptive_controller.yaml', '--params-file', EXP,
+                         '-p', 'ready_wait_for:=plant_sim,wdm_bag_recorder'])
         t0 = time.monotonic()
-        plant = subprocess.run(
-            [str(PLANT_EXE), '--ros-args', '--params-file', str(PLANT_CFG), '--params-file', str(EXP),
-             '-p', f'max_sim_time_s:={duration}',
-             '-p', 'ready_wait_for:=adaptive_controller,wdm_bag_recorder'],
-            env=env, stdout=logs['plant'], stderr=subprocess.STDOUT, timeout=90)
+        plant = sup.start('plant', 'wdm_plant_sim', 'plant_sim',
+                          ['--ros-args', '--params-file', PLANT_CFG, '--params-file', EXP,
+                           '-p', f'max_sim_time_s:={duration}',
+                           '-p', 'ready_wait_for:=adaptive_controller,wdm_bag_recorder'],
+                          expect_exit=True)
+        code = sup.wait_exit(plant, timeout=90)
         wall = time.monotonic() - t0
-    finally:
-        # the controller first: it waits until every reader acknowledged its messages; then the recorders
-        if 'ctl' in procs:
-            _stop(procs['ctl'])
-        recorders = [procs[n] for n in ('bag',) if n in procs]
-        for p in recorders:
-            if p.poll() is None:
-                p.send_signal(signal.SIGTERM)
-        for p in recorders:
-            _stop(p)
-        for fh in logs.values():
-            fh.close()
-    assert plant.returncode == 0, (out / 'plant.log').read_text()
+        assert code == 0, plant.tail(30)
+        # the controller first: it waits until every reader acknowledged its messages; then the recorder
+        sup.stop(ctl)
+        sup.stop_together([p for p in sup.procs if p.name == 'bag'])
     counts, run_wall = _bag_counts(out / 'bag')
     rows = _bag_rows(out / 'bag')
     return {'rows': rows.get('controller_state', []), 'cmds': rows.get('wing_cmd', []),

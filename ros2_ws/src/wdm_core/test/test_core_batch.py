@@ -4,11 +4,10 @@ import math
 from pathlib import Path
 
 import pytest
-
-from wdm_core import batch
-
 from wdm_experiments import batch_cli
 from wdm_experiments.catalog import experiment_files  # the experiments' params files (test input)
+
+from wdm_core import batch
 
 
 def _values(name, **ctl):
@@ -66,7 +65,8 @@ def test_summary_of_a_recording_matches_the_run_it_recorded():
     from wdm_core import batch as _batch
     cfg = Path(__file__).resolve().parents[2] / 'wdm_controller' / 'config'
     plant_cfg = Path(__file__).resolve().parents[2] / 'wdm_plant_sim' / 'config' / 'plant_sim.yaml'
-    files = [str(plant_cfg), str(cfg / 'adaptive_controller.yaml'), str(cfg.parents[1] / 'wdm_experiments' / 'config' / 'delta_adaptive.yaml')]
+    files = [str(plant_cfg), str(cfg / 'adaptive_controller.yaml'),
+             str(cfg.parents[1] / 'wdm_experiments' / 'config' / 'delta_adaptive.yaml')]
     res = _batch.run(_batch.merged_params(files, 'plant_sim'),
                      _batch.merged_params(files, 'adaptive_controller'), duration=2 * 16.7)
     n_beta = len(res.cycles[0].beta)

@@ -27,7 +27,7 @@ import sys
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Optional, Sequence
 
-from wdm_core.control import (AdaptiveController, StepResult, load_params_yaml, settings_from_params)
+from wdm_core.control import AdaptiveController, StepResult, load_params_yaml, settings_from_params
 from wdm_core.metrics import ABS_TOL_DEG, REL_TOL, RunMetrics, run_metrics
 from wdm_core.sim_config import build_plant, plant_sim_config
 
@@ -91,7 +91,7 @@ def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duratio
     pcfg = plant_sim_config(plant_values)
     plant = build_plant(pcfg)
     result = BatchResult()
-    acc: dict[int, list[float]] = {}
+    acc: dict[int, list[Any]] = {}   # per cycle: n, -, -, sum (theta_d - theta_true)^2, counts, beta, ratio
     ts: list[float] = []
     es: list[float] = []
     cs: list[int] = []
@@ -132,8 +132,8 @@ def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duratio
     return result
 
 
-def _accumulate(acc: dict[int, list], res: StepResult, theta_true: float) -> None:
-    a = acc.setdefault(res.cycle, [0, 0.0, 0.0, 0.0, 0, 0, (), 1.0])   # count, -, -, sum (theta_d - theta_true)^2, ...
+def _accumulate(acc: dict[int, list[Any]], res: StepResult, theta_true: float) -> None:
+    a = acc.setdefault(res.cycle, [0, 0.0, 0.0, 0.0, 0, 0, (), 1.0])
     a[0] += 1
     a[3] += (res.theta_d - theta_true) ** 2
     a[4] += res.saturated

@@ -122,7 +122,7 @@ class BridgeConfig:
     frozen_phi_range: float = math.radians(10.0)
     safe_hold_s: float = 0.3
 
-    def validate(self) -> 'BridgeConfig':
+    def validate(self) -> BridgeConfig:
         """Raise ConfigError naming the parameter (as spelled in the YAML) if inconsistent."""
         from .backends import REGISTRY      # the registered backends (their modules are not imported here)
         if self.backend not in REGISTRY:

@@ -4,6 +4,7 @@ from typing import Sequence, Tuple
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
 from wdm_msgs.msg import EncoderReading, WingAngle
 
 from wdm_ros.topics import PITCH_FRAME, WING_FRAME

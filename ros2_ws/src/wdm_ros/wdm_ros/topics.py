@@ -23,8 +23,7 @@ Frame ids (``header.frame_id``), the same from the simulator and the hardware br
 /wdm/encoder (the pitch axle, Theta), WING_FRAME on /wdm/wing_angle (the control wings' axle, phi).
 """
 
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 ENCODER = '/wdm/encoder'
 WING_CMD = '/wdm/wing_cmd'
