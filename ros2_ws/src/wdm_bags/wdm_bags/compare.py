@@ -21,11 +21,12 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
+from wdm_core import metrics as core_metrics
+
 from . import runpath
 from .analysis import RunMetrics, maneuver_period, run_metrics
 from .bagfile import BagReader, McapError
 from .decode import typestore_for
-from wdm_core import metrics as core_metrics
 
 STATE_TYPE = 'wdm_msgs/msg/ControllerState'
 ESTIMATES_TYPE = 'wdm_msgs/msg/ParameterEstimates'

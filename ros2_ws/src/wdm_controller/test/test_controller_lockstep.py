@@ -86,8 +86,8 @@ def lockstep_run(out: Path, duration: float, env) -> dict:
     """One lockstep run from scratch: every node started together (by the supervisor), no sleeps; the
     handshake orders it.  A node that dies meanwhile fails the run at once, with its log's tail."""
     with Supervisor(out, env) as sup:
-        sup.start('bag', 'wdm_bags', 'record', ['-o', out / 'bag', '--all', '--compression', 'none',
-                                                '--params-file', EXP, '--params-file', CFG / 'adaptive_controller.yaml'])
+        sup.start('bag', 'wdm_bags', 'record', ['-o', out / 'bag', '--all', '--compression', 'none', '--params-file',
+                                                EXP, '--params-file', CFG / 'adaptive_controller.yaml'])
         ctl = sup.start('ctl', 'wdm_controller', 'adaptive_controller',
                         ['--ros-args', '--params-file', CFG / 'adaptive_controller.yaml', '--params-file', EXP,
                          '-p', 'ready_wait_for:=plant_sim,wdm_bag_recorder'])
@@ -164,6 +164,7 @@ def test_compare_on_the_run_reports_the_batch_runners_metrics(long_run, long_bat
     """One definition (wdm_core.metrics): compare on the lockstep run's bag and wdm_batch on the same
     configuration report the same per-cycle RMS/max, steady-state RMS and time to steady state."""
     import json
+
     from wdm_bags import compare
     assert compare.main([str(long_run['out'] / 'bag'), '--out', str(tmp_path), '--no-plots', '--no-progress']) == 0
     got = json.loads((tmp_path / 'summary.json').read_text())[0]
@@ -186,6 +187,7 @@ def test_summary_and_export_of_the_run_come_from_its_bag(long_run, long_batch, t
     table and steady state; wdm_bags export writes one CSV row per recorded message with the CSV columns."""
     import csv
     import json
+
     from wdm_bags import export, summary
     assert summary.main([str(long_run['out'] / 'bag'), '--out', str(tmp_path)]) == 0
     got = json.loads((tmp_path / 'summary.json').read_text())
@@ -198,7 +200,8 @@ def test_summary_and_export_of_the_run_come_from_its_bag(long_run, long_batch, t
         assert (mine['updates'], mine['saturated_steps']) == (theirs['updates'], theirs['saturated_steps'])
     assert got['steady_rms_deg'] == pytest.approx(ref['steady_rms_deg'], abs=1e-6)
     assert got['time_to_steady_s'] == pytest.approx(ref['time_to_steady_s'], abs=1e-6)
-    assert (tmp_path / 'estimates.yaml').is_file() and (tmp_path / 'summary.txt').read_text().startswith(long_run['out'].name + ':')
+    assert (tmp_path / 'estimates.yaml').is_file()
+    assert (tmp_path / 'summary.txt').read_text().startswith(long_run['out'].name + ':')
     assert export.main([str(long_run['out'] / 'bag'), '--out', str(tmp_path / 'csv')]) == 0
     steps = _steps(DURATION)
     with open(tmp_path / 'csv' / 'controller_state.csv') as fh:

@@ -37,6 +37,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any, Optional, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 REL_TOL = 0.15        # relative steady-state tolerance (-)
 ABS_TOL_DEG = 0.05    # absolute steady-state tolerance (deg)
@@ -136,7 +137,7 @@ def time_to_steady(t: np.ndarray, e: np.ndarray, period: float, bound_deg: float
     return float(t[last + 1] - t[0])
 
 
-def run_metrics(t: Sequence[float], e: Sequence[float], cycle: Sequence[int], period: float,
+def run_metrics(t: ArrayLike, e: ArrayLike, cycle: ArrayLike, period: float,
                 band_deg: float = BAND_DEG, rel_tol: float = REL_TOL,
                 abs_tol_deg: float = ABS_TOL_DEG) -> RunMetrics:
     """Metrics of one run: t (s), e (rad, NaN = safe-hold step), cycle (index per step), period (s)."""

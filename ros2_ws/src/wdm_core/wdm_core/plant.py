@@ -34,9 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from wdm_core.encoder import angle_to_counts, count_size, counts_to_angle
-from wdm_core.rk4 import rk4_step
 from wdm_core.errors import ConfigError
 from wdm_core.model import PlantModel, equilibrium_phi, pitch_acceleration
+from wdm_core.rk4 import rk4_step
 from wdm_core.servo import Servo, ServoParams
 
 

@@ -5,10 +5,10 @@ import math
 import time
 
 import pytest
+from hw_harness import SERVO, EmulatorThread, faults, make_rig
 
 from wdm_hw_bridge.bridge import ERROR, Bridge
 from wdm_hw_bridge.config import config_from_params
-from hw_harness import SERVO, EmulatorThread, faults, make_rig
 from wdm_hw_bridge.emulator.serial_board import SerialBoard
 from wdm_hw_bridge.emulator.sysfs_tree import SysfsTree
 

@@ -9,6 +9,7 @@ import time
 
 import pytest
 import rclpy
+from hw_harness import child_env, executable, pick_domain_id, read_state, start_emulator, stop
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from rclpy.executors import SingleThreadedExecutor
@@ -16,8 +17,6 @@ from rclpy.executors import SingleThreadedExecutor
 from wdm_msgs.msg import ControllerState
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
-
-from hw_harness import child_env, executable, pick_domain_id, read_state, start_emulator, stop
 
 PERIOD = 16.7          # s, one maneuver
 WINDOW = (4.0, PERIOD)  # s of controller time: after the initial hold's transient

@@ -34,6 +34,17 @@ from pathlib import Path
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from hw_harness import (
+    child_env,
+    executable,
+    fifo,
+    pick_domain_id,
+    read_state,
+    realtime_permitted,
+    request_fault,
+    start_emulator,
+    stop,
+)
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from rclpy.executors import SingleThreadedExecutor
@@ -43,9 +54,6 @@ from wdm_core.input_guard import HOLD_SOURCE_FAULT
 from wdm_msgs.msg import ControllerState, ParameterEstimates
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
-
-from hw_harness import (child_env, executable, pick_domain_id, read_state, request_fault,
-                                            start_emulator, stop)
 
 PERIOD = 16.7          # s, one maneuver
 WINDOW_S = 8.0         # s, tracking windows compared
@@ -58,7 +66,7 @@ LONG = os.environ.get('WDM_FAULTS_LONG') == '1'
 
 try:
     CONTROLLER = executable('adaptive_controller', 'wdm_controller')
-    RECORDER = executable('state_recorder', 'wdm_controller')
+    RECORDER = executable('record', 'wdm_bags')
     from wdm_experiments import catalog
     CONFIGS = catalog.experiment_files('delta_adaptive')
 except Exception:   # noqa: BLE001 - the controller package is someone else's
@@ -120,7 +128,7 @@ class Loop:
                                            stderr=subprocess.STDOUT, preexec_fn=fifo(10)))
         # the record the test judges by: the rig's own recorder, ahead of the host like the rest of the rig
         # (this test process only sequences the faults from what it receives, late or not)
-        self.procs.append(subprocess.Popen([RECORDER, '--ros-args', '-p', f'out_dir:={self.dir / "rec"}'], env=env,
+        self.procs.append(subprocess.Popen([RECORDER, '-o', str(self.dir / 'rec' / 'bag'), '--all'], env=env,
                                            stdout=open(self.dir / 'recorder.log', 'w'), stderr=subprocess.STDOUT,
                                            preexec_fn=fifo(5)))
 
@@ -231,13 +239,15 @@ def fault_and_resume(loop, fault, t_inject):
 
 
 def read_record(root):
-    """The recorder's rows: ([(stamp s, row)] of controller_state.csv, [(stamp s, row)] of estimates.csv)."""
-    import csv
+    """The recorder's rows: ([(stamp s, row)] of controller_state, [(stamp s, row)] of estimates), read from its
+    bag as wdm_bags export writes them."""
+    from wdm_bags.export import read_tables
+    tables = read_tables(root / 'rec' / 'bag')
 
     def rows(name):
-        with open(root / 'rec' / name, newline='') as fh:
-            return [(int(r['stamp_ns']) * 1e-9, {k: float(v) for k, v in r.items()}) for r in csv.DictReader(fh)]
-    return rows('controller_state.csv'), rows('estimates.csv')
+        head, body = tables[name]
+        return [(int(r[0]) * 1e-9, {k: float(v) for k, v in zip(head, r)}) for r in body]
+    return rows('controller_state'), rows('estimates')
 
 
 def judge(states, ests, ev, t_prev, t0):

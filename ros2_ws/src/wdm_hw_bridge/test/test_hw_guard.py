@@ -17,9 +17,9 @@ from pathlib import Path
 
 import pytest
 import rclpy
+from hw_harness import child_env, pick_domain_id, read_state, start_emulator, stop
 
 from wdm_hw_bridge import guard
-from hw_harness import child_env, pick_domain_id, read_state, start_emulator, stop
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[4] / 'bench'))
 import guard_bench as gb  # noqa: E402

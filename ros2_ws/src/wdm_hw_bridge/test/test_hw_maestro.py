@@ -6,13 +6,13 @@ import os
 import time
 
 import pytest
+from hw_harness import SERVO, EmulatorThread, faults, make_rig
 
 from wdm_hw_bridge.backends.base import BackendError
 from wdm_hw_bridge.backends.maestro import MaestroServo, set_target_bytes
 from wdm_hw_bridge.backends.sysfs import SysfsBackend
 from wdm_hw_bridge.bridge import Bridge
 from wdm_hw_bridge.config import config_from_params
-from hw_harness import SERVO, EmulatorThread, faults, make_rig
 from wdm_hw_bridge.emulator.maestro import ERR_PROTOCOL, MaestroEmulator
 from wdm_hw_bridge.emulator.sysfs_tree import SysfsTree
 

@@ -33,6 +33,7 @@ def test_bridge_messages_use_the_shared_frame_ids():
     (wdm_controller/test/test_controller_lockstep.py checks the simulator's in a recorded bag)."""
     pytest.importorskip('wdm_msgs')
     from builtin_interfaces.msg import Time
+
     from wdm_hw_bridge.bridge import Reading
     from wdm_hw_bridge.messages import reading_msgs
     from wdm_ros.topics import PITCH_FRAME, WING_FRAME

@@ -13,6 +13,7 @@ import time
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from hw_harness import child_env, executable, pick_domain_id, read_state, request_fault, start_emulator, stop
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.executors import SingleThreadedExecutor
@@ -21,9 +22,6 @@ from std_srvs.srv import Trigger
 from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
-
-from hw_harness import (child_env, executable, pick_domain_id, read_state, request_fault,
-                                            start_emulator, stop)
 
 DEG = math.pi / 180.0
 NEUTRAL = 1500.0

@@ -5,8 +5,8 @@ import os
 import time
 
 import pytest
-
 from hw_harness import SERVO, EmulatorThread, faults, make_rig, run_for
+
 from wdm_hw_bridge.backends.base import BackendError
 from wdm_hw_bridge.backends.serial_board import SerialBackend
 from wdm_hw_bridge.config import config_from_params

@@ -5,11 +5,11 @@ import os
 import time
 
 import pytest
+from hw_harness import SERVO, EmulatorThread, faults, make_rig, run_for
 
 from wdm_hw_bridge.backends.base import BackendError
 from wdm_hw_bridge.backends.sysfs import SysfsBackend
 from wdm_hw_bridge.config import config_from_params
-from hw_harness import SERVO, EmulatorThread, faults, make_rig, run_for
 from wdm_hw_bridge.emulator.sysfs_tree import SysfsTree
 
 

@@ -24,7 +24,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from hw_harness import executable, pick_domain_id, stop
 
 DOMAIN = pick_domain_id()

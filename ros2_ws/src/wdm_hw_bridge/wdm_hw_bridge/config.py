@@ -124,7 +124,7 @@ class BridgeConfig:
 
     def validate(self) -> BridgeConfig:
         """Raise ConfigError naming the parameter (as spelled in the YAML) if inconsistent."""
-        from .backends import REGISTRY      # the registered backends (their modules are not imported here)
+        from .backends import REGISTRY  # the registered backends (their modules are not imported here)
         if self.backend not in REGISTRY:
             raise ConfigError('backend', f'must be one of {", ".join(repr(n) for n in sorted(REGISTRY))} '
                               f'(wdm_hw_bridge.backends.REGISTRY), not {self.backend!r}')

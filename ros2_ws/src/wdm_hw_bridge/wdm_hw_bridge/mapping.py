@@ -29,7 +29,8 @@ class EncoderMap:
 
     def zero_at(self, counts: int, angle: float) -> int:
         """Set the offset so that raw ``counts`` reads ``angle`` (rad); return the new offset (counts)."""
-        self.zero_offset_counts = int(counts - self.direction * nearest_count(angle * self.counts_per_rev / (2.0 * math.pi)))
+        counts_at_angle = nearest_count(angle * self.counts_per_rev / (2.0 * math.pi))
+        self.zero_offset_counts = int(counts - self.direction * counts_at_angle)
         return self.zero_offset_counts
 
 

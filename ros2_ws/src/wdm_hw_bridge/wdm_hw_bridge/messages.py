@@ -6,7 +6,6 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from wdm_msgs.msg import EncoderReading, WingAngle
-
 from wdm_ros.topics import PITCH_FRAME, WING_FRAME
 
 from .bridge import DiagStatus, Reading
