@@ -20,13 +20,17 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-from wdm_hw_bridge.emulator.harness import child_env, executable, pick_domain_id, start_emulator, stop
 from wdm_msgs.msg import WingCommand
 from wdm_ros import topics
+
+# the emulator/process helpers of wdm_hw_bridge's tests (test code, not in the package)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'ros2_ws' / 'src' / 'wdm_hw_bridge' / 'test'))
+from hw_harness import child_env, executable, pick_domain_id, start_emulator, stop  # noqa: E402
 
 SAFE_US = 1500.0                 # hw_bridge defaults: servo_neutral_us at safe_phi_deg 0
 US_PER_RAD = 636.62
