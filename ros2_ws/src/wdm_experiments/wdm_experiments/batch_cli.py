@@ -2,7 +2,7 @@
 
     wdm_batch --experiment delta_adaptive --cycles 8 [--out DIR] [--set g1=0.008 ...] [--plant-set ...]
     wdm_batch --params base.yaml --params exp.yaml --cycles 4 --sweep g1=0.008,0.08 --sweep adaptation_units=rad,deg
-    wdm_batch --summarize RUN/csv [--markdown]
+    wdm_batch --summarize RUN [--markdown]     (= ros2 run wdm_bags summary RUN)
     wdm_batch --robustness ...          (wdm_experiments.robustness)
 
 ``--experiment NAME`` layers the experiment's params files (wdm_experiments.catalog); ``--params``
@@ -35,15 +35,11 @@ def _parse_sets(items: Sequence[str]) -> dict[str, Any]:
     return out
 
 
-def summarize_run(directory, json_path, markdown: bool = False) -> tuple[str, dict[str, Any]]:
-    """The per-cycle summary of a recorded run (state_recorder's CSVs in ``directory``): its text
-    (table or Markdown) and its dict, which is also written to ``json_path``."""
-    rec = batch.summarize_recording(str(directory))
-    text = (batch.format_markdown if markdown else batch.format_summary)(str(directory), rec)
-    summary = batch.summary_dict(rec)
-    with open(json_path, 'w', encoding='utf-8') as fh:
-        json.dump(summary, fh, indent=1)
-    return text, summary
+def summarize_run(run, markdown: bool = False) -> int:
+    """The per-cycle summary of a recorded run (a run directory, bag directory or .mcap file), from its bag:
+    wdm_bags' summary (prints it, writes summary.txt, summary.json, estimates.yaml beside the bag)."""
+    from wdm_bags import summary
+    return summary.main([str(run)] + (['--markdown'] if markdown else []))
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -59,7 +55,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                     help='controller key=v1,v2,... or key=v1;v2 for list values (grid over all)')
     ap.add_argument('--warm', help='estimates YAML to start from (sets estimates_file)')
     ap.add_argument('--out', help='directory for steps.csv, summary.json, estimates.yaml')
-    ap.add_argument('--summarize', metavar='DIR', help='only summarize a recorded run (state_recorder CSVs)')
+    ap.add_argument('--summarize', metavar='RUN', help='only summarize a recorded run from its bag (run directory, '
+                    'bag directory or .mcap file; = ros2 run wdm_bags summary RUN)')
     ap.add_argument('--markdown', action='store_true', help='print the per-cycle table as Markdown')
     robustness.add_arguments(ap)
     args = ap.parse_args(argv)
@@ -67,9 +64,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if args.robustness:
             return robustness.main_matrix(args, _parse_sets(args.set))
         if args.summarize:
-            text, _ = summarize_run(args.summarize, os.path.join(args.summarize, 'summary.json'), args.markdown)
-            print(text)
-            return 0
+            return summarize_run(args.summarize, args.markdown)
         files = experiment_files(args.experiment) if args.experiment else []
         files += [find_config(p) for p in args.params]
         if not files:
