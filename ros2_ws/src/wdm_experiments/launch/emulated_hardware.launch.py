@@ -46,9 +46,7 @@ def _graph(context):
     record = Node(package='wdm_bags', executable='record', output='log',
                   arguments=['-o', os.path.join(root, 'bag'), '--all', '--experiment', name,
                              '--params-file', exp, '--params-file', ctl])
-    recorder = Node(package='wdm_controller', executable='state_recorder', output='log',
-                    parameters=[{'out_dir': os.path.join(root, 'csv')}])
-    return [record, recorder, emulator,
+    return [record, emulator,
             RegisterEventHandler(OnProcessStart(target_action=emulator, on_start=[bridge])),
             RegisterEventHandler(OnProcessStart(target_action=bridge, on_start=[up])),
             RegisterEventHandler(OnProcessExit(target_action=up, on_exit=[controller]))]

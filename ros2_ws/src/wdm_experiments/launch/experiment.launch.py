@@ -4,11 +4,11 @@ the graph of `scripts/experiment.sh NAME` (wdm_experiments.runner) in lockstep o
     ros2 launch wdm_experiments experiment.launch.py experiment:=delta_adaptive cycles:=8 out:=bags/run1
     ros2 launch wdm_experiments experiment.launch.py experiment:=delta_adaptive realtime:=true
 
-Same nodes and parameters as the runner: wdm_bags record (bag in OUT/bag), state_recorder (CSV in
-OUT/csv), adaptive_controller (or the excitation node for open_loop_excitation), plant_sim.  In
-lockstep the start-up handshake (ready_wait_for) orders the first messages, so the nodes start
-together; the launch ends when plant_sim ends the run.  The runner also writes estimates.yaml and the
-summary afterwards: `wdm_batch --summarize OUT/csv`.
+Same nodes and parameters as the runner: wdm_bags record (bag in OUT/bag), adaptive_controller (or
+the excitation node for open_loop_excitation), plant_sim.  In lockstep the start-up handshake
+(ready_wait_for) orders the first messages, so the nodes start together; the launch ends when
+plant_sim ends the run.  The runner also writes, from the bag, the CSV files, estimates.yaml and the
+summary afterwards: `ros2 run wdm_bags export OUT` and `ros2 run wdm_bags summary OUT`.
 """
 import os
 
@@ -43,14 +43,12 @@ def _graph(context):
         exc_params = [exp, {'duration_s': duration, 'trigger': 'timer'}]
     else:
         plant_params.append({'max_sim_time_s': duration, 'ready_wait_for': driver + ',wdm_bag_recorder'})
-        ctl_params.append({'ready_wait_for': 'plant_sim,state_recorder,wdm_bag_recorder'})
+        ctl_params.append({'ready_wait_for': 'plant_sim,wdm_bag_recorder'})
         exc_params = [exp, {'duration_s': duration, 'trigger': 'sample', 'use_sim_time': True,
-                            'ready_wait_for': 'plant_sim,state_recorder,wdm_bag_recorder'}]
+                            'ready_wait_for': 'plant_sim,wdm_bag_recorder'}]
     record = Node(package='wdm_bags', executable='record', output='log',
                   arguments=['-o', os.path.join(out, 'bag'), '--all', '--experiment', name,
                              '--params-file', exp, '--params-file', ctl])
-    recorder = Node(package='wdm_controller', executable='state_recorder', output='log',
-                    parameters=[{'out_dir': os.path.join(out, 'csv')}])
     if driver == 'excitation':
         drive = Node(package='wdm_experiments', executable='excitation', output='screen', parameters=exc_params)
     else:
@@ -59,7 +57,7 @@ def _graph(context):
     sim = Node(package='wdm_plant_sim', executable='plant_sim', output='screen', parameters=plant_params)
     end = RegisterEventHandler(OnProcessExit(target_action=sim, on_exit=[EmitEvent(event=Shutdown(
         reason='plant_sim ended the run'))]))
-    return [record, recorder, drive, sim, end]
+    return [record, drive, sim, end]
 
 
 def generate_launch_description():

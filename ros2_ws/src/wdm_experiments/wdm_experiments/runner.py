@@ -7,9 +7,10 @@ NAME: delta_nonadaptive | delta_adaptive | delta_high_rate | delta_large_high_ra
       f18_no_inertia | f18_adaptive | open_loop_excitation |
       delta_beyond | delta_high_rate_beyond | delta_large_high_rate_beyond | f18_beyond
 Lockstep (sim time, faster than real time, deterministic) unless --realtime.  Results go to
-DIR/<name>_<UTC timestamp>/ (DIR default: bags/): bag/ (wdm_bags record, when installed),
-csv/ (controller_state.csv, estimates.csv, wing_cmd.csv), estimates.yaml (the final estimates: pass
-it to --warm for a warm start), summary.json, logs/.  Prints the per-cycle summary.
+DIR/<name>_<UTC timestamp>/ (DIR default: bags/): bag/ (wdm_bags record: the record), then from the bag
+csv/ (wdm_bags export: controller_state.csv, estimates.csv, wing_cmd.csv), estimates.yaml (the final
+estimates: pass it to --warm for a warm start), summary.txt, summary.json (wdm_bags summary), logs/.
+Prints the per-cycle summary.
 --live: also start wdm_foxglove's foxglove_bridge (Foxglove: ws://127.0.0.1:8765); implies --realtime.
 --hardware: the emulated rig (wdm_hw_bridge's emulator + hw_bridge) instead of plant_sim; implies --realtime.
 Uses ROS_DOMAIN_ID from the environment (a random one in 100..199 if unset).
@@ -21,7 +22,6 @@ its exit code (2 = it refused its configuration) and the tail of its log.
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import random
 import sys
@@ -79,19 +79,6 @@ def _plant_block(path: str) -> dict:
     return (data.get('plant_sim') or {}).get('ros__parameters') or {}
 
 
-def write_estimates(run: Path) -> None:
-    """estimates.yaml (for --warm) from the last row of csv/estimates.csv."""
-    from wdm_core.control import save_estimates_yaml
-    with open(run / 'csv' / 'estimates.csv', encoding='utf-8') as fh:
-        rows = list(csv.DictReader(fh))
-    if rows:
-        r = rows[-1]
-        save_estimates_yaml(str(run / 'estimates.yaml'),
-                            {'beta': [float(r[f'beta{i}']) for i in range(4)],
-                             'inertia_ratio': float(r['inertia_ratio']), 'inertia': float(r['inertia']),
-                             'j_nom': float(r['inertia']) / float(r['inertia_ratio'])}, t=int(r['stamp_ns']) * 1e-9)
-
-
 def run_experiment(args: argparse.Namespace) -> int:
     name = args.name
     files = {'exp': find_config(name), 'ctl': find_config('adaptive_controller'), 'plant': find_config('plant_sim')}
@@ -103,8 +90,8 @@ def run_experiment(args: argparse.Namespace) -> int:
     warm = str(Path(args.warm).resolve()) if args.warm else None
     lockstep = not args.realtime
     driver = 'excitation' if name == 'open_loop_excitation' else 'adaptive_controller'
-    with_bag = _installed('wdm_bags', 'record')
-    bagrec = ',wdm_bag_recorder' if with_bag else ''
+    if not _installed('wdm_bags', 'record'):
+        raise FileNotFoundError('wdm_bags record is not installed (the run is recorded to a bag only)')
 
     plant_args = ['--ros-args', '--params-file', files['plant'], '--params-file', files['exp']]
     ctl_args = ['--ros-args', '--params-file', files['ctl'], '--params-file', files['exp']]
@@ -120,8 +107,8 @@ def run_experiment(args: argparse.Namespace) -> int:
         # the start-up handshake of wdm_ros.readiness (README "Topics"): the plant publishes its first
         # sample only once the driver and the bag recorder have matched its topics (announced on
         # /wdm/ready) and its publishers matched them; the controller's first step waits likewise.
-        ctl_args += ['-p', f'ready_wait_for:=plant_sim,state_recorder{bagrec}']
-        plant_args += ['-p', f'ready_wait_for:={driver}{bagrec}']
+        ctl_args += ['-p', 'ready_wait_for:=plant_sim,wdm_bag_recorder']
+        plant_args += ['-p', f'ready_wait_for:={driver},wdm_bag_recorder']
     mode = 'real time' if args.realtime else 'lockstep'
     print(f'[experiment] {name}: {args.cycles:g} cycles ({duration:g} s sim time), {mode}, '
           f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]} -> {run}', flush=True)
@@ -132,15 +119,10 @@ def run_experiment(args: argparse.Namespace) -> int:
         # In lockstep the handshake orders the first message, so the nodes start together and each
         # one's readiness is checked afterwards; in real time each is ready before the next starts.
         wait = None if lockstep else announced
-        if with_bag:
-            sup.start('record', 'wdm_bags', 'record',
-                      ['-o', run / 'bag', '--all', '--experiment', name,
-                       '--params-file', files['exp'], '--params-file', files['ctl']],
-                      ready=wait, timeout=READY_TIMEOUT_S)
-        else:
-            print('[experiment] wdm_bags record not installed: CSV only')
-        sup.start('state_recorder', 'wdm_controller', 'state_recorder',
-                  ['--ros-args', '-p', f'out_dir:={run / "csv"}'], ready=wait, timeout=READY_TIMEOUT_S)
+        sup.start('record', 'wdm_bags', 'record',
+                  ['-o', run / 'bag', '--all', '--experiment', name,
+                   '--params-file', files['exp'], '--params-file', files['ctl']],
+                  ready=wait, timeout=READY_TIMEOUT_S)
         if args.live:
             from ament_index_python.packages import get_package_share_directory
             fox_cfg = Path(get_package_share_directory('wdm_foxglove')) / 'config' / 'foxglove_bridge.yaml'
@@ -165,7 +147,7 @@ def run_experiment(args: argparse.Namespace) -> int:
                 exc_args = ['--ros-args', '--params-file', files['exp'], '-p', f'duration_s:={duration}']
                 exc_args += (['-p', 'trigger:=timer'] if args.realtime else
                              ['-p', 'trigger:=sample', '-p', 'use_sim_time:=true',
-                              '-p', f'ready_wait_for:=plant_sim,state_recorder{bagrec}'])
+                              '-p', 'ready_wait_for:=plant_sim,wdm_bag_recorder'])
                 drv = sup.start('excitation', 'wdm_experiments', 'excitation', exc_args, ready=wait,
                                 timeout=READY_TIMEOUT_S, expect_exit=True)
             else:
@@ -188,15 +170,16 @@ def run_experiment(args: argparse.Namespace) -> int:
                 return rc
     print(f'[experiment] run finished in {wall:.1f} s wall for {duration:g} s '
           f'{"real time" if args.realtime else "sim time"}')
+    # from the bag: the CSV files (wdm_bags export) and, of a closed-loop run, the per-cycle summary and the
+    # final estimates (wdm_bags summary: summary.txt, summary.json, estimates.yaml)
+    from wdm_bags import export, summary
+    tables = export.read_tables(run / 'bag')
+    export.write_tables(run / 'csv', tables)
     if name != 'open_loop_excitation':
-        from wdm_experiments.batch_cli import summarize_run
-        write_estimates(run)
-        text, _ = summarize_run(run / 'csv', run / 'summary.json')
-        print(text)
-        (run / 'summary.txt').write_text(text + '\n')
+        if summary.main([str(run)]) != 0:
+            return 1
     else:
-        with open(run / 'csv' / 'wing_cmd.csv', encoding='utf-8') as fh:
-            rows = sum(1 for _ in fh) - 1
+        rows = len(tables.get('wing_cmd', ([], []))[1])
         print(f'[experiment] open-loop excitation recorded; wing_cmd rows: {rows}')
     print(f'[experiment] results in {run}')
     return 0

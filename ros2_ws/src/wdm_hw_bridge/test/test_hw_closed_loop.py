@@ -9,11 +9,11 @@ import time
 
 import pytest
 import rclpy
+from hw_harness import child_env, executable, pick_domain_id, read_state, start_emulator, stop
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from rclpy.executors import SingleThreadedExecutor
 
-from wdm_hw_bridge.emulator.harness import child_env, executable, pick_domain_id, read_state, start_emulator, stop
 from wdm_msgs.msg import ControllerState
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics

@@ -13,20 +13,12 @@ import time
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from hw_harness import child_env, executable, pick_domain_id, read_state, request_fault, start_emulator, stop
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
 
-from wdm_hw_bridge.emulator.harness import (
-    child_env,
-    executable,
-    pick_domain_id,
-    read_state,
-    request_fault,
-    start_emulator,
-    stop,
-)
 from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
