@@ -1,16 +1,15 @@
-"""Integration: plant_sim, adaptive_controller and both recorders as processes in lockstep over DDS.
+"""Integration: plant_sim, adaptive_controller and the bag recorder as processes in lockstep over DDS.
 
 The start-up handshake (wdm_ros.readiness) is wired as scripts/experiment.sh wires it: the plant waits
-for the controller and the bag recorder, the controller for the plant and both recorders.
+for the controller and the bag recorder, the controller for the plant and the bag recorder.
 
 1. delta_adaptive for 3 maneuver cycles (50 s sim time): every step recorded,
    tracking error falls from cycle to cycle, the headless batch runner (wdm_core.batch, same params
    files) agrees with it to 1e-6 rad.
 2. Under load (two CPU-bound processes started by the test): 10 short runs in a row, each started from
-   scratch; every run's CSV recorder and bag hold every step (counts exact), and the batch runner agrees
-   with every run to 1e-6 rad.
+   scratch; every run's bag holds every step (counts exact; its controller streams read as wdm_bags export
+   reads them), and the batch runner agrees with every run to 1e-6 rad.
 """
-import csv
 import math
 import os
 import random
@@ -27,7 +26,6 @@ from wdm_ros.supervisor import Supervisor
 ROOT = Path(__file__).resolve().parents[4]
 INSTALL = ROOT / 'ros2_ws' / 'install'
 CTL_EXE = INSTALL / 'wdm_controller' / 'lib' / 'wdm_controller' / 'adaptive_controller'
-REC_EXE = INSTALL / 'wdm_controller' / 'lib' / 'wdm_controller' / 'state_recorder'
 PLANT_EXE = INSTALL / 'wdm_plant_sim' / 'lib' / 'wdm_plant_sim' / 'plant_sim'
 BAG_EXE = INSTALL / 'wdm_bags' / 'lib' / 'wdm_bags' / 'record'
 CFG = ROOT / 'ros2_ws' / 'src' / 'wdm_controller' / 'config'
@@ -40,8 +38,8 @@ LOAD_RUNS = 10
 LOAD_DURATION = 2.0        # s of sim time per loaded run (123 steps): the start-up is what is tested
 RATE_HZ = 61.03
 
-pytestmark = pytest.mark.skipif(not (CTL_EXE.exists() and PLANT_EXE.exists()),
-                                reason='build wdm_controller and wdm_plant_sim first (scripts/setup.sh)')
+pytestmark = pytest.mark.skipif(not (CTL_EXE.exists() and PLANT_EXE.exists() and BAG_EXE.exists()),
+                                reason='build wdm_controller, wdm_plant_sim and wdm_bags first (scripts/setup.sh)')
 
 
 def _env():
@@ -64,9 +62,10 @@ def _per_cycle_rms(rows):
     return [math.degrees(math.sqrt(acc[c][1] / acc[c][0])) for c in sorted(acc)]
 
 
-def _csv(path):
-    with open(path) as fh:
-        return list(csv.DictReader(fh))
+def _bag_rows(bag_dir):
+    """{'controller_state' | 'estimates' | 'wing_cmd': [row dict]} of the bag, as wdm_bags export writes them."""
+    from wdm_bags.export import read_tables
+    return {name: [dict(zip(head, row)) for row in rows] for name, (head, rows) in read_tables(bag_dir).items()}
 
 
 def _bag_counts(bag_dir):
@@ -86,32 +85,28 @@ def _bag_counts(bag_dir):
 def lockstep_run(out: Path, duration: float, env) -> dict:
     """One lockstep run from scratch: every node started together (by the supervisor), no sleeps; the
     handshake orders it.  A node that dies meanwhile fails the run at once, with its log's tail."""
-    bag = BAG_EXE.exists()
     with Supervisor(out, env) as sup:
-        if bag:
-            sup.start('bag', 'wdm_bags', 'record', ['-o', out / 'bag', '--all', '--compression', 'none'])
-        rec = sup.start('rec', 'wdm_controller', 'state_recorder', ['--ros-args', '-p', f'out_dir:={out}/csv'])
-        wait_ctl = 'plant_sim,state_recorder' + (',wdm_bag_recorder' if bag else '')
+        sup.start('bag', 'wdm_bags', 'record', ['-o', out / 'bag', '--all', '--compression', 'none', '--params-file',
+                                                EXP, '--params-file', CFG / 'adaptive_controller.yaml'])
         ctl = sup.start('ctl', 'wdm_controller', 'adaptive_controller',
                         ['--ros-args', '--params-file', CFG / 'adaptive_controller.yaml', '--params-file', EXP,
-                         '-p', f'ready_wait_for:={wait_ctl}'])
+                         '-p', 'ready_wait_for:=plant_sim,wdm_bag_recorder'])
         t0 = time.monotonic()
         plant = sup.start('plant', 'wdm_plant_sim', 'plant_sim',
                           ['--ros-args', '--params-file', PLANT_CFG, '--params-file', EXP,
                            '-p', f'max_sim_time_s:={duration}',
-                           '-p', 'ready_wait_for:=adaptive_controller' + (',wdm_bag_recorder' if bag else '')],
+                           '-p', 'ready_wait_for:=adaptive_controller,wdm_bag_recorder'],
                           expect_exit=True)
         code = sup.wait_exit(plant, timeout=90)
         wall = time.monotonic() - t0
         assert code == 0, plant.tail(30)
-        # the controller first: it waits until every reader acknowledged its messages; then the recorders
+        # the controller first: it waits until every reader acknowledged its messages; then the recorder
         sup.stop(ctl)
-        sup.stop_together([p for p in sup.procs if p.name in ('rec', 'bag')])
-        assert rec.returncode == 0, rec.tail(30)
-    counts, run_wall = _bag_counts(out / 'bag') if bag else (None, wall)
-    return {'rows': _csv(out / 'csv' / 'controller_state.csv'), 'cmds': _csv(out / 'csv' / 'wing_cmd.csv'),
-            'ests': _csv(out / 'csv' / 'estimates.csv'), 'wall': wall, 'run_wall': run_wall, 'out': out,
-            'bag': counts}
+        sup.stop_together([p for p in sup.procs if p.name == 'bag'])
+    counts, run_wall = _bag_counts(out / 'bag')
+    rows = _bag_rows(out / 'bag')
+    return {'rows': rows.get('controller_state', []), 'cmds': rows.get('wing_cmd', []),
+            'ests': rows.get('estimates', []), 'wall': wall, 'run_wall': run_wall, 'out': out, 'bag': counts}
 
 
 def _worst_vs_batch(rows, res) -> float:
@@ -133,10 +128,9 @@ def _batch(duration):
 def _assert_complete(run, steps):
     for key in ('rows', 'cmds', 'ests'):
         assert len(run[key]) == steps, (key, len(run[key]), steps, run['out'])
-    if run['bag'] is not None:
-        for topic in ('/wdm/encoder', '/wdm/wing_angle', '/clock', '/wdm/wing_cmd', '/wdm/controller_state',
-                      '/wdm/estimates'):
-            assert run['bag'].get(topic) == steps, (topic, run['bag'], steps, run['out'])
+    for topic in ('/wdm/encoder', '/wdm/wing_angle', '/clock', '/wdm/wing_cmd', '/wdm/controller_state',
+                  '/wdm/estimates'):
+        assert run['bag'].get(topic) == steps, (topic, run['bag'], steps, run['out'])
 
 
 @pytest.fixture(scope='module')
@@ -156,9 +150,80 @@ def test_every_step_recorded_and_tracking_error_falls(long_run):
     assert rms[1] < rms[0], rms
 
 
-def test_batch_runner_agrees_with_lockstep_ros_run(long_run):
-    worst = _worst_vs_batch(long_run['rows'], _batch(DURATION))
+@pytest.fixture(scope='module')
+def long_batch():
+    return _batch(DURATION)
+
+
+def test_batch_runner_agrees_with_lockstep_ros_run(long_run, long_batch):
+    worst = _worst_vs_batch(long_run['rows'], long_batch)
     assert worst <= 1e-6, worst
+
+
+def test_compare_on_the_run_reports_the_batch_runners_metrics(long_run, long_batch, tmp_path):
+    """One definition (wdm_core.metrics): compare on the lockstep run's bag and wdm_batch on the same
+    configuration report the same per-cycle RMS/max, steady-state RMS and time to steady state."""
+    import json
+
+    from wdm_bags import compare
+    assert compare.main([str(long_run['out'] / 'bag'), '--out', str(tmp_path), '--no-plots', '--no-progress']) == 0
+    got = json.loads((tmp_path / 'summary.json').read_text())[0]
+    ref = long_batch.metrics
+    assert [c['cycle'] for c in got['cycles']] == [c.cycle for c in ref.cycles]
+    for c, r in zip(got['cycles'], ref.cycles):
+        assert c['rms_error_deg'] == pytest.approx(r.rms_error_deg, abs=1e-6)
+        assert c['max_error_deg'] == pytest.approx(r.max_error_deg, abs=1e-6)
+        assert c['complete'] == r.complete
+    assert got['steady_state_rms_deg'] == pytest.approx(ref.steady_state_rms_deg, abs=1e-6)
+    assert got['definitions']['period_s'] == 16.7           # from the run configuration the bag carries
+    t_ss = ref.time_to_steady_state_s
+    assert (got['time_to_steady_state_s'] is None) == (t_ss is None)
+    if t_ss is not None:
+        assert got['time_to_steady_state_s'] == pytest.approx(t_ss, abs=1e-6)
+
+
+def test_summary_and_export_of_the_run_come_from_its_bag(long_run, long_batch, tmp_path):
+    """wdm_bags summary (what scripts/experiment.sh prints) on the run's bag gives the batch runner's per-cycle
+    table and steady state; wdm_bags export writes one CSV row per recorded message with the CSV columns."""
+    import csv
+    import json
+
+    from wdm_bags import export, summary
+    assert summary.main([str(long_run['out'] / 'bag'), '--out', str(tmp_path)]) == 0
+    got = json.loads((tmp_path / 'summary.json').read_text())
+    ref = batch.summary_dict(long_batch)
+    assert [c['cycle'] for c in got['cycles']] == [c['cycle'] for c in ref['cycles']]
+    for mine, theirs in zip(got['cycles'], ref['cycles']):
+        for key in ('rms_deg', 'max_deg'):
+            assert (mine[key] != mine[key] and theirs[key] != theirs[key]) or \
+                mine[key] == pytest.approx(theirs[key], abs=1e-6), (key, mine, theirs)
+        assert (mine['updates'], mine['saturated_steps']) == (theirs['updates'], theirs['saturated_steps'])
+    assert got['steady_rms_deg'] == pytest.approx(ref['steady_rms_deg'], abs=1e-6)
+    assert got['time_to_steady_s'] == pytest.approx(ref['time_to_steady_s'], abs=1e-6)
+    assert (tmp_path / 'estimates.yaml').is_file()
+    assert (tmp_path / 'summary.txt').read_text().startswith(long_run['out'].name + ':')
+    assert export.main([str(long_run['out'] / 'bag'), '--out', str(tmp_path / 'csv')]) == 0
+    steps = _steps(DURATION)
+    with open(tmp_path / 'csv' / 'controller_state.csv') as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == steps and list(rows[0])[:3] == ['stamp_ns', 'theta_d', 'theta_d_dot']
+    with open(tmp_path / 'csv' / 'estimates.csv') as fh:
+        head = next(csv.reader(fh))
+    assert head[:7] == ['stamp_ns', 'beta0', 'beta1', 'beta2', 'beta3', 'inertia_ratio', 'inertia']
+
+
+def test_plant_frame_ids_are_the_shared_constants(long_run):
+    """plant_sim stamps its samples with wdm_ros.topics' frame ids, the ones the hardware bridge uses."""
+    from wdm_bags.bagfile import BagReader
+    from wdm_bags.decode import typestore_for
+    from wdm_ros.topics import PITCH_FRAME, WING_FRAME
+    reader = BagReader(long_run['out'] / 'bag')
+    store = typestore_for(reader.topics.values())
+    frames = {}
+    for item in reader.messages(topics=['/wdm/encoder', '/wdm/wing_angle']):
+        msgtype = reader.topics[item.topic].msgtype
+        frames.setdefault(item.topic, set()).add(store.deserialize_cdr(item.data, msgtype).header.frame_id)
+    assert frames == {'/wdm/encoder': {PITCH_FRAME}, '/wdm/wing_angle': {WING_FRAME}}
 
 
 def test_ten_lockstep_runs_under_load_record_every_step(tmp_path, cpu_load):

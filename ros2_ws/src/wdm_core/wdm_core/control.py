@@ -418,7 +418,7 @@ PARAMS: tuple[Param, ...] = (
     Param('stale_periods', 3.0, 'A sample older than this many periods is stale (timer trigger): hold '
           'safe_phi_deg', min=0.5, max=1000.0),
     Param('ready_wait_for', '', "trigger 'sample' (lockstep): comma-separated node names (e.g. plant_sim,"
-          'state_recorder,wdm_bag_recorder) whose /wdm/ready announcement the first step waits for, every output '
+          'wdm_bag_recorder) whose /wdm/ready announcement the first step waits for, every output '
           'topic matched in both directions (wdm_ros.readiness); empty = at once'),
     *input_guard.PARAMS,      # input guard and fault/resume protocol (wdm_core/input_guard.py, wdm_core/resume.py)
     *adaptation.PARAMS,       # the adaptation laws beyond the paper's (docs/controller.md)

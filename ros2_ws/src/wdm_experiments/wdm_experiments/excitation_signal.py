@@ -29,7 +29,7 @@ SCHEMA = Schema('excitation', (
     Param('rate_hz', 61.03, 'command rate in timer mode', unit='Hz', min=1.0, max=1000.0),
     Param('min_subscribers', 1, 'start only once /wdm/wing_cmd has this many subscribers (plant or servo bridge, '
           '+ 1 for a recorder), so no command goes unrecorded', min=0, max=100),
-    Param('ready_wait_for', '', 'comma-separated node names (e.g. plant_sim,state_recorder,wdm_bag_recorder) whose '
+    Param('ready_wait_for', '', 'comma-separated node names (e.g. plant_sim,wdm_bag_recorder) whose '
           '/wdm/ready announcement the first command waits for, /wdm/wing_cmd matched in both directions '
           '(wdm_ros.readiness); empty = only min_subscribers'),
     # the controller's input guard (wdm_core/input_guard.py): the same declarations, the excitation's ranges

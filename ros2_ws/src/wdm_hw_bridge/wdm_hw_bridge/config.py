@@ -12,8 +12,8 @@ from wdm_core.errors import ConfigError
 from wdm_core.schema import Param, Schema
 
 PARAMS = (
-    Param('backend', 'serial', "device backend: 'serial' (USB board) or 'sysfs' (Linux counter + PWM)",
-          choices=('serial', 'sysfs')),
+    Param('backend', 'serial', "device backend: 'serial' (USB board), 'sysfs' (Linux counter + PWM) or another "
+          'in wdm_hw_bridge.backends.REGISTRY'),
     Param('autostart', False, 'go through configure and activate by itself at start-up'),
     Param('publish_rate_hz', 200.0, 'rate of polling the device and publishing /wdm/encoder', unit='Hz', min=1.0,
           max=2000.0),
@@ -82,6 +82,10 @@ PARAMS = (
 
 def _check(cfg: Any) -> None:
     """The cross-field checks (ConfigError naming the parameter as spelled in the YAML)."""
+    from .backends import REGISTRY  # the registered backends (their modules are not imported here)
+    if cfg.backend not in REGISTRY:
+        raise ConfigError('backend', f'must be one of {", ".join(repr(n) for n in sorted(REGISTRY))} '
+                          f'(wdm_hw_bridge.backends.REGISTRY), not {cfg.backend!r}')
     for name in ('encoder_direction', 'wing_direction'):
         if getattr(cfg, name) not in (1, -1):
             raise ConfigError(name, 'must be +1 or -1')
