@@ -42,7 +42,7 @@ def make_bag(duration: float, bag: Path) -> Dict:
         sb.controller_state(t, r['theta_d'], r['theta'], int(r['cycle']), theta_d_dot=r['theta_d_dot'],
                             theta_d_ddot=r['theta_d_ddot'], theta_dot=r['theta_dot'], theta_ddot=r['theta_ddot'],
                             e1=r['e1'], xi=r['xi'], phi_cmd=r['phi_cmd'])
-        sb.estimates(t, [r['beta0'], r['beta1'], r['beta2'], r['beta3']], r['inertia_ratio'],
+        sb.estimates(t, [r[c] for c in r if c.startswith('beta_')], r['inertia_ratio'],
                      inertia=r['inertia_ratio'] * j_nom)
     sb.close()
     t_write = time.perf_counter() - t0

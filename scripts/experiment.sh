@@ -214,7 +214,9 @@ run = sys.argv[1]
 rows = list(csv.DictReader(open(f'{run}/csv/estimates.csv')))
 if rows:
     r = rows[-1]
-    save_estimates_yaml(f'{run}/estimates.yaml', {'beta': [float(r[f'beta{i}']) for i in range(4)],
+    cols = [c for c in r if c.startswith('beta_')]   # beta_<name>, one per basis function (wdm_core/basis.py)
+    save_estimates_yaml(f'{run}/estimates.yaml', {'beta': [float(r[c]) for c in cols],
+                        'basis': [c[len('beta_'):] for c in cols],
                         'inertia_ratio': float(r['inertia_ratio']), 'inertia': float(r['inertia']),
                         'j_nom': float(r['inertia']) / float(r['inertia_ratio'])}, t=int(r['stamp_ns']) * 1e-9)
 EOF

@@ -266,7 +266,7 @@ def test_compare_numbers_on_synthetic_bag(tmp_path, py):
             last = (c['cycle'] + 1) * CYCLE_S - math.asin(0.5 / amp) / (2 * math.pi * F_ERR)
             assert c['settling_time_s'] == pytest.approx(last - c['t_start_s'], abs=1.5 / FS)
         t_end = c['t_end_s']
-        assert c['estimates_at_end']['beta_0'] == pytest.approx(0.01 * t_end, abs=0.01 * 4 / FS)
+        assert c['estimates_at_end']['beta_gravity'] == pytest.approx(0.01 * t_end, abs=0.01 * 4 / FS)
     assert run['steady_state_cycle'] == 4
     assert run['time_to_steady_state_s'] == pytest.approx(4 * CYCLE_S, abs=1.0 / FS)
     total = math.sqrt(sum(a_ ** 2 / 2 for a_ in AMPS_DEG) / len(AMPS_DEG))

@@ -154,3 +154,27 @@ def test_player_names_missing_types(exe, ros_env, name, missing):
     for msgtype in missing:
         assert f'message type {msgtype} is not installed' in res.stderr
     assert res.returncode == 1 and 'nothing to play' in res.stderr
+
+
+def test_player_converts_estimates_recorded_before_basis_names(tmp_path, exe, ros_env, rclpy_context):
+    """A bag from before ParameterEstimates named its basis (float64[4] beta) is played as the installed
+    type: subscribers get the values and the paper's four names (wdm_bags/upgrade.py)."""
+    from wdm_bags.synthetic import SyntheticBag
+    from wdm_bags.upgrade import legacy_definition
+    from wdm_msgs.msg import ParameterEstimates
+    bag = SyntheticBag(tmp_path / 'old', definitions={
+        'wdm_msgs/msg/ParameterEstimates': legacy_definition('wdm_msgs/msg/ParameterEstimates')})
+    for i in range(20):
+        bag.estimates(100.0 + 0.02 * i, [0.1 * i, -0.2, 0.3, -0.4], inertia_ratio=1.5)
+    listener = Listener(rclpy_context, [('/wdm/estimates', ParameterEstimates)])
+    try:
+        res = _play(exe, ros_env, bag.close(), '--match-timeout', '0', '--wait-subscribers', '10', '--delay', '0.3')
+        time.sleep(0.5)
+    finally:
+        listener.close()
+    assert res.returncode == 0, res.stderr
+    assert 'recorded with an older wdm_msgs/msg/ParameterEstimates' in res.stderr
+    got = [m for _, _, m in listener.topic('/wdm/estimates')]
+    assert [m.beta.tolist() for m in got] == [[0.1 * i, -0.2, 0.3, -0.4] for i in range(20)]
+    assert all(list(m.basis_names) == ['gravity', 'stiffness', 'damping', 'stiffness_nl'] for m in got)
+    assert all(m.inertia_ratio == 1.5 for m in got)

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 import numpy as np
+from wdm_core import basis
 
 from .analysis import RunMetrics, run_metrics
 from .bagfile import BagReader, McapError
@@ -62,7 +63,7 @@ class RunData:
     e: np.ndarray
     cycle: np.ndarray
     est_t: np.ndarray
-    estimates: Dict[str, np.ndarray]
+    estimates: Dict[str, np.ndarray]   # beta_<name> (one per basis function, wdm_core.basis), inertia_ratio
 
 
 def _stamp(header) -> float:
@@ -85,7 +86,7 @@ def load_run(bag: Path, label: str, progress: bool, skip_damaged: bool = False) 
                           state_topics + est_topics)
     total = sum(reader.topics[n].message_count for n in state_topics + est_topics)
     bar = Progress(f'compare {label}', total, progress)
-    rows, est_rows = [], []
+    rows, est_rows, names = [], [], None
     for item in reader.messages(topics=state_topics[:1] + est_topics[:1]):
         bar.step()
         if item.topic == state_topics[0]:
@@ -93,6 +94,12 @@ def load_run(bag: Path, label: str, progress: bool, skip_damaged: bool = False) 
             rows.append((_stamp(m.header), m.theta_d, m.theta, m.e, m.maneuver_cycle))
         else:
             m = store.deserialize_cdr(item.data, ESTIMATES_TYPE)
+            # a bag from before basis_names: float64[4] beta, the paper's four
+            got = basis.names_of_recording(list(getattr(m, 'basis_names', [])), len(m.beta))
+            if names is None:
+                names = got
+            elif got != names:
+                raise ValueError(f'{bag}: the estimates change basis from {list(names)} to {list(got)}')
             est_rows.append((_stamp(m.header), *[float(b) for b in m.beta], m.inertia_ratio))
     bar.close()
     if not rows:
@@ -100,12 +107,12 @@ def load_run(bag: Path, label: str, progress: bool, skip_damaged: bool = False) 
     rows.sort(key=lambda r: r[0])
     arr = np.array(rows, dtype=float)
     est_rows.sort(key=lambda r: r[0])
-    est = np.array(est_rows, dtype=float).reshape(-1, 6)
-    names = ['beta_0', 'beta_1', 'beta_2', 'beta_3', 'inertia_ratio']
+    labels = list(basis.labels(names or ())) + ['inertia_ratio']
+    est = np.array(est_rows, dtype=float).reshape(-1, len(labels) + 1)
     return RunData(label=label, bag=Path(bag), info=dict(reader.custom_data), t=arr[:, 0],
                    theta_d=arr[:, 1], theta=arr[:, 2], e=arr[:, 3],
                    cycle=arr[:, 4].astype(int), est_t=est[:, 0],
-                   estimates={n: est[:, i + 1] for i, n in enumerate(names)})
+                   estimates={n: est[:, i + 1] for i, n in enumerate(labels)})
 
 
 # ------------------------------------------------------------------------------ plots
@@ -127,8 +134,9 @@ def _plot_run(run: RunData, metrics: RunMetrics, out: Path) -> List[str]:
         axes[1].axvline(c.t_start_s, color='0.8', lw=0.5)
     if run.est_t.size:
         te = run.est_t - run.t[0]
-        for name in ('beta_0', 'beta_1', 'beta_2', 'beta_3'):
-            axes[2].plot(te, run.estimates[name], lw=1.0, label=name)
+        for name in run.estimates:
+            if name != 'inertia_ratio':
+                axes[2].plot(te, run.estimates[name], lw=1.0, label=name)
         axes[2].set_ylabel('beta (N m)')
         ax2 = axes[2].twinx()
         ax2.plot(te, run.estimates['inertia_ratio'], 'k:', lw=1.0, label='inertia_ratio')

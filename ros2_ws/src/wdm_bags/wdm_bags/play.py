@@ -4,7 +4,9 @@ Plays our bags and rosbag2's own (metadata versions 4..9).  Messages are publish
 recorded serialized bytes, in log-time order, at ``t_wall = t0 + (t_log - t_start) / rate``
 (sleep, then a short busy-wait for the last ``--spin-us``).  A topic whose message type is not
 installed is reported by type name and skipped; the rest is played (exit code 1 only when
-nothing at all can be played).  Subscribers already running when play starts get the bag
+nothing at all can be played).  A topic recorded with an older definition of its type (type hash
+differs from the installed one, e.g. ParameterEstimates before basis_names) is decoded and re-serialized
+as the installed type (wdm_bags/upgrade.py), so subscribers get messages they can read.  Subscribers already running when play starts get the bag
 from its first message: before it, the player waits (at most ``--match-timeout`` s, 5 by
 default) until its publishers have matched every compatible subscription discovered in the
 graph, no new one has appeared for ``--discovery`` s (1.5) and the last match is ``--delay``
@@ -151,6 +153,12 @@ def main(argv: Optional[List[str]] = None) -> int:
                              start_parameter_services=False)
     pubs = {name: node.create_publisher(cls, out, publisher_qos(reader.topics[name].qos))
             for name, (out, cls) in chosen.items()}
+    from .upgrade import upgrader
+    upgrades = {name: up for name, (_, cls) in chosen.items()
+                if (up := upgrader(reader.topics[name], cls)) is not None}
+    for name in sorted(upgrades):
+        print(f'play: {name} was recorded with an older {reader.topics[name].msgtype}; converting it to the '
+              'installed definition', file=sys.stderr, flush=True)
     clock_pub = None
     if args.clock:
         from rclpy.qos import QoSProfile
@@ -178,7 +186,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     count = 0
     try:
         while not stop['flag']:
-            count += play_once(reader, pubs, clock_pub, args, stop, log)
+            count += play_once(reader, pubs, clock_pub, args, stop, log, upgrades)
             if not args.loop:
                 break
         # Reliable readers must have every message before the publishers go away.

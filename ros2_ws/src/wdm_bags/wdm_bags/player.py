@@ -131,7 +131,11 @@ def wait_for_subscribers(pubs, timeout: float, stop, needed: int = 1) -> None:
         time.sleep(0.05)
 
 
-def play_once(reader, pubs, clock_pub, args, stop, log) -> int:
+def play_once(reader, pubs, clock_pub, args, stop, log, upgrades=None) -> int:
+    """Publish the bag once on ``pubs`` ({topic: publisher}) with its recorded timing; ``upgrades``
+    ({topic: bytes -> bytes}, wdm_bags/upgrade.py) converts a topic recorded with an older type definition.
+    Returns the number of messages published."""
+    upgrades = upgrades or {}
     from rosgraph_msgs.msg import Clock
     bag0 = reader.start_ns + int(args.start_offset * 1e9)
     spin = args.spin_us * 1e-6
@@ -165,7 +169,8 @@ def play_once(reader, pubs, clock_pub, args, stop, log) -> int:
             gap = wake - now - spin
             if gap > 0:
                 time.sleep(min(gap, 0.1))
-        pubs[item.topic].publish(item.data)
+        up = upgrades.get(item.topic)
+        pubs[item.topic].publish(item.data if up is None else up(item.data))
         if args.timing_log:
             log.append((item.topic, item.log_time, time.monotonic_ns()))
         count += 1

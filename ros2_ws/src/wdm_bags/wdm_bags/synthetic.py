@@ -1,7 +1,9 @@
 """Write synthetic WDM bags with our own writer (tests, demos).  Pure Python (rosbags CDR).
 
-The message definitions come from the installed wdm_msgs (AMENT_PREFIX_PATH); the bag is
-written exactly like a recorded one, so compare/validate_model read it the same way.
+The message definitions come from the installed wdm_msgs (AMENT_PREFIX_PATH), or, for a type given in
+``definitions`` (full definition text), from that text: a bag as an older wdm_msgs recorded it (its type hash
+computed by rosbags).  The bag is written exactly like a recorded one, so compare/validate_model read it the
+same way.
 """
 
 import dataclasses
@@ -11,6 +13,8 @@ from typing import Dict, Optional, Sequence
 import numpy as np
 
 from . import bagfile as bf
+from wdm_core import basis
+
 from .decode import serializer_for
 
 RIG_QOS = bf.make_qos(1, 50, 1, 2)
@@ -20,7 +24,8 @@ _ZERO = {'float': 0.0, 'int': 0, 'bool': False, 'str': ''}   # ROS defaults of t
 class SyntheticBag:
     """Open a bag and add messages of wdm_msgs types from plain numbers (SI units)."""
 
-    def __init__(self, bag_dir: Path, custom_data: Optional[Dict[str, str]] = None) -> None:
+    def __init__(self, bag_dir: Path, custom_data: Optional[Dict[str, str]] = None,
+                 definitions: Optional[Dict[str, str]] = None) -> None:
         self.writer = bf.BagWriter(Path(bag_dir), custom_data=custom_data or {}, fsync=False)
         self.writer.open()
         self.channels: Dict[str, int] = {}
@@ -30,6 +35,8 @@ class SyntheticBag:
                      'WingCommand'):
             msgtype = f'wdm_msgs/msg/{name}'
             defs[msgtype] = bf.message_definition(msgtype)[1]
+        self.given = dict(definitions or {})
+        defs.update(self.given)
         self.defs = defs
         self.store = serializer_for(defs)
 
@@ -37,7 +44,9 @@ class SyntheticBag:
         if topic not in self.channels:
             self.channels[topic] = self.writer.add_topic(bf.TopicInfo(
                 name=topic, msgtype=msgtype, qos=[qos],
-                type_hash=bf.type_hash_from_share(msgtype), schema_text=self.defs[msgtype]))
+                type_hash=(self.store.hash_rihs01(msgtype) if msgtype in self.given
+                           else bf.type_hash_from_share(msgtype)),
+                schema_text=self.defs[msgtype]))
             self.types[topic] = msgtype
         return self.channels[topic]
 
@@ -67,11 +76,15 @@ class SyntheticBag:
                     **fields)
 
     def estimates(self, t: float, beta: Sequence[float], inertia_ratio: float,
-                  inertia: float = 0.0) -> None:
-        """One ParameterEstimates at time t (s)."""
-        self._write('/wdm/estimates', 'wdm_msgs/msg/ParameterEstimates', RIG_QOS, t,
-                    beta=np.array(beta, dtype=np.float64), inertia_ratio=inertia_ratio,
-                    inertia=inertia, adapting=True, in_deadband=False)
+                  inertia: float = 0.0, basis_names: Optional[Sequence[str]] = None) -> None:
+        """One ParameterEstimates at time t (s); ``basis_names`` one per beta (wdm_core.basis; four values
+        without names: the paper's four).  With an old definition lacking basis_names, only beta is written."""
+        msgtype = 'wdm_msgs/msg/ParameterEstimates'
+        fields = dict(beta=np.array(beta, dtype=np.float64), inertia_ratio=inertia_ratio, inertia=inertia,
+                      adapting=True, in_deadband=False)
+        if any(f.name == 'basis_names' for f in dataclasses.fields(self.store.types[msgtype])):
+            fields['basis_names'] = list(basis.names_of_recording(basis_names or [], len(beta)))
+        self._write('/wdm/estimates', msgtype, RIG_QOS, t, **fields)
 
     def encoder(self, t: float, angle: float, counts: int = 0) -> None:
         """One EncoderReading at time t (s), angle in rad."""

@@ -27,7 +27,8 @@ adaptive_controller:
     phi_min_deg: -45.0          # servo travel (wdm_plant_sim default)
     phi_max_deg: 45.0
     adapt: true
-    beta0: [0.0, 0.0, 0.0, 0.0] # N m, cold start
+    basis: [gravity, stiffness, damping, stiffness_nl]  # the paper's four basis functions (wdm_core/basis.py)
+    # beta_initial (N m per unit of F_i, cold start) and gain_weights: one per basis function; unset = 0 / 1 each
     inertia_ratio0: 1.0
     projection: false           # beyond the paper, off by default
     inertia_ratio_min: 0.3
@@ -45,8 +46,8 @@ adaptive_controller:
     pe_noise: 1.0               # (N m)^2, sample weight
     pe_inertia_ratio_min: 0.5   # projection of Lambda
     pe_inertia_ratio_max: 2.0
-    pe_beta_min: [-10.0, -30.0, -30.0, -60.0]   # N m, box of beta
-    pe_beta_max: [10.0, 30.0, 30.0, 60.0]
+    # pe_beta_min / pe_beta_max: box of beta, one per basis function; unset = -/+ each function's pe_bound
+    # in wdm_core/basis.py
     pe_rms_time_s: 5.0          # s, running RMS of the prediction error
     servo_compensation: false   # beyond the paper: command phi for where the servo will be (wdm_core/servo_comp.py)
     comp_servo_time_constant_s: 0.02   # s, the servo lag the compensation assumes (plant_sim default)

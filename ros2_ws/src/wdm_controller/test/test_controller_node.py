@@ -26,7 +26,9 @@ def _env():
 
 @pytest.mark.parametrize('override,param', [('kd:=6.0', 'kd'), ('trigger:=often', 'trigger'),
                                             ('known_terms:=no_such_table', 'known_terms'),
-                                            ('trajectory:=loop', 'trajectory'), ('safe_phi_deg:=80.0', 'safe_phi_deg')])
+                                            ('trajectory:=loop', 'trajectory'), ('safe_phi_deg:=80.0', 'safe_phi_deg'),
+                                            # the old name of beta_initial
+                                            ('beta0:=[0.0,0.0,0.0,0.0]', "beta0' was renamed 'beta_initial")])
 def test_invalid_config_refuses_to_start_naming_the_parameter(override, param):
     proc = subprocess.run([str(CTL_EXE), '--ros-args', '--params-file', str(CFG), '-p', override], env=_env(),
                           capture_output=True, text=True, timeout=60)
@@ -95,6 +97,9 @@ def test_stale_hold_services_and_warm_start(ros_node, tmp_path):
         assert last['holding_safe'] == 1.0 and math.isinf(last['sample_age'])
         # warm start: the estimates from the file
         assert ests[-1].beta.tolist() == pytest.approx([0.1, 0.2, 0.3, 0.4])
+        # the estimates name their basis (wdm_core.basis); the array labels are beta_<name>
+        assert list(ests[-1].basis_names) == ['gravity', 'stiffness', 'damping', 'stiffness_nl']
+        assert labels[:5] == ['beta_gravity', 'beta_stiffness', 'beta_damping', 'beta_stiffness_nl', 'inertia_ratio']
         assert ests[-1].inertia_ratio == pytest.approx(1.25)
         # fresh samples: control resumes (phi no longer the safe value), flag cleared
         pub = node.create_publisher(EncoderReading, topics.ENCODER, topics.rig_qos())

@@ -20,7 +20,8 @@ from rclpy.node import Node
 from wdm_msgs.msg import ControllerState, EncoderReading, ParameterEstimates, WingCommand
 from wdm_msgs.srv import SaveEstimates
 
-from wdm_core.control import save_estimates_yaml, settings_from_params, spr_report
+from wdm_core import basis
+from wdm_core.control import RENAMED_PARAMS, save_estimates_yaml, settings_from_params, spr_report
 from wdm_core.input_guard import HOLD_NAMES, HOLD_NONE, HOLD_STALE, HOLD_STEP_ERROR, InputGuard, guard_config_from_params
 from wdm_core.resume import FaultResume, resume_config_from_params
 from wdm_controller.deadline_loop import DeadlineLoop, check_timing_mode
@@ -32,15 +33,16 @@ from wdm_ros.readiness import Announcer, ReadyGate, parse_wait_for, wait_all_ack
 from wdm_ros.run import run_node
 from wdm_ros.time import ns_to_stamp, stamp_to_ns
 
-#: Labels of /wdm/estimates_array (std_msgs/Float64MultiArray), in order; also in layout.dim[0].label.
-ARRAY_LABELS = ('beta0', 'beta1', 'beta2', 'beta3', 'inertia_ratio', 'inertia', 'adapting', 'in_deadband',
-                'holding_safe', 'sample_age', 't', 'stamp')
+#: Labels of /wdm/estimates_array (std_msgs/Float64MultiArray) after the estimates beta_<name>, one per basis
+#: function (wdm_core.basis), in order; all of them in layout.dim[0].label.
 #: (t: s since the controller's first step; stamp: header stamp of the step, s, the sort key for tools)
+ARRAY_TAIL = ('inertia_ratio', 'inertia', 'adapting', 'in_deadband', 'holding_safe', 'sample_age', 't', 'stamp')
 
 
 class AdaptiveControllerNode(Node):
     def __init__(self) -> None:
         super().__init__('adaptive_controller')
+        self.renamed_parameters = RENAMED_PARAMS   # a params file still using an old name: told the new one
         values = declare_params(self, SPECS)
         self.timing_mode = check_timing_mode(values.pop('timing_mode'))
         thread_priority = values.pop('thread_priority')
@@ -50,6 +52,8 @@ class AdaptiveControllerNode(Node):
             raise ConfigError('ready_wait_for', str(exc)) from None
         self.settings = settings_from_params(values)
         self.controller = self.settings.make_controller()
+        self.basis_names = list(self.settings.config.basis)
+        self.array_labels = basis.labels(self.basis_names) + ARRAY_TAIL
         self.period = 1.0 / self.settings.rate_hz
         self.guard = InputGuard(guard_config_from_params(values, self.period, self.settings.stale_periods))
         self.safety = FaultResume(self.controller, resume_config_from_params(values, self.period))
@@ -221,12 +225,13 @@ class AdaptiveControllerNode(Node):
     def _publish_estimates(self, stamp, t: float, adapting: bool, in_deadband: bool, age: float) -> None:
         est = self.controller.estimates()
         msg = ParameterEstimates(beta=est['beta'], inertia_ratio=est['inertia_ratio'], inertia=est['inertia'],
-                                 adapting=adapting, in_deadband=in_deadband, **self.controller.excitation())
+                                 adapting=adapting, in_deadband=in_deadband, basis_names=self.basis_names,
+                                 **self.controller.excitation())
         msg.header.stamp = stamp
         self.est_pub.publish(msg)
         arr = Float64MultiArray()
-        arr.layout.dim = [MultiArrayDimension(label=','.join(ARRAY_LABELS), size=len(ARRAY_LABELS),
-                                              stride=len(ARRAY_LABELS))]
+        arr.layout.dim = [MultiArrayDimension(label=','.join(self.array_labels), size=len(self.array_labels),
+                                              stride=len(self.array_labels))]
         arr.data = [*est['beta'], est['inertia_ratio'], est['inertia'], float(adapting), float(in_deadband),
                     float(self.holding), age, t, stamp.sec + stamp.nanosec * 1e-9]
         self.array_pub.publish(arr)

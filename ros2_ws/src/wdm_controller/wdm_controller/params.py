@@ -1,8 +1,14 @@
 """Parameter declarations of the adaptive_controller node (defaults from wdm_core.control.PARAM_DEFAULTS)."""
 from wdm_core.adaptation import PARAM_DOCS as ADAPTATION_DOCS
 from wdm_core.servo_comp import PARAM_DOCS as SERVO_COMP_DOCS
+from rclpy.parameter import Parameter
+from wdm_core.basis import BASIS_FUNCTIONS
 from wdm_core.control import BETA_LIMIT, INERTIA_RATIO_RANGE, PARAM_DEFAULTS as D
 from wdm_ros.params import ParamSpec
+
+#: The per-basis-function parameters (one value per entry of ``basis``): declared typed and unset, so that
+#: unset they take wdm_core.control.per_basis_defaults for the chosen basis.
+_PER_BASIS = Parameter.Type.DOUBLE_ARRAY
 
 SPECS = [
     ParamSpec('trigger', D['trigger'], "'timer': 61.03 Hz timer using the newest encoder sample (real time); "
@@ -39,14 +45,19 @@ SPECS = [
     ParamSpec('phi_max_deg', D['phi_max_deg'], 'Upper servo travel limit for the command, deg', -90.0, 90.0),
     ParamSpec('adapt', D['adapt'], 'Adaptation enabled at start (service ~/set_adaptation toggles it)',
               read_only=False),
-    ParamSpec('beta0', D['beta0'], f'Initial beta estimates, 4 values within +-{BETA_LIMIT:g}, N*m (cold start)'),
+    ParamSpec('basis', D['basis'], 'Basis functions F of the unknown moment beta . F, by name from the table in '
+              f'wdm_core/basis.py ({", ".join(BASIS_FUNCTIONS)}); default the paper\'s four'),
+    ParamSpec('beta_initial', _PER_BASIS, 'Initial beta estimates (cold start), one per basis function, in N*m '
+              f'per unit of F_i, within +-{BETA_LIMIT:g}; unset = 0 each (was beta0)'),
+    ParamSpec('gain_weights', _PER_BASIS, 'Multipliers of g1, one per basis function (> 0); unset = 1 each'),
     ParamSpec('inertia_ratio0', D['inertia_ratio0'], 'Initial inertia ratio Lambda = J_bar/J_nom', *INERTIA_RATIO_RANGE),
     ParamSpec('projection', D['projection'], 'Parameter projection (beyond the paper): clip Lambda and beta'),
     ParamSpec('inertia_ratio_min', D['inertia_ratio_min'], 'Projection: lower bound of Lambda', 1e-3, 100.0),
     ParamSpec('inertia_ratio_max', D['inertia_ratio_max'], 'Projection: upper bound of Lambda', 1e-3, 100.0),
     ParamSpec('beta_bound', D['beta_bound'], 'Projection: |beta_i| bound, N*m', 1e-6, BETA_LIMIT),
     ParamSpec('estimates_file', D['estimates_file'], 'Warm start: load estimates from this YAML at start (values '
-              'outside the ranges of beta0/inertia_ratio0 refuse start-up; a missing or unreadable file is a '
+              'outside the ranges of beta_initial/inertia_ratio0, or for another basis, refuse start-up; a '
+              'missing or unreadable file is a '
               'warning and a cold start); default path of ~/save_estimates'),
     ParamSpec('estimates_file_required', D['estimates_file_required'], 'A missing or unreadable estimates_file '
               'refuses start-up (exit 2) instead of a cold start'),
@@ -76,5 +87,5 @@ SPECS = [
               0.0, 60.0),
 ]
 # the adaptation laws beyond the paper's (wdm_core.adaptation, docs/controller.md)
-SPECS += [ParamSpec(name, D[name], text, lo, hi)
+SPECS += [ParamSpec(name, _PER_BASIS if D[name] is None else D[name], text, lo, hi)
           for name, (text, lo, hi) in {**ADAPTATION_DOCS, **SERVO_COMP_DOCS}.items()]

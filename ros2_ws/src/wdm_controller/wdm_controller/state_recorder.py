@@ -1,7 +1,8 @@
 """state_recorder: writes /wdm/controller_state, /wdm/estimates and /wdm/wing_cmd to CSV files (SI units).
 
 Parameter ``out_dir`` (required): writes controller_state.csv, estimates.csv, wing_cmd.csv there, one row
-per message, stamps in ns.  Announces its subscriptions' match state on /wdm/ready (wdm_ros.readiness), so
+per message, stamps in ns; the estimates' columns are beta_<name>, one per basis function named in the messages'
+basis_names (wdm_core/basis.py), so estimates.csv gets its header with its first row.  Announces its subscriptions' match state on /wdm/ready (wdm_ros.readiness), so
 that a lockstep controller listing it in ready_wait_for publishes no step before it listens.  Used by scripts/experiment.sh for the per-cycle summary (the bag from
 wdm_bags' record holds everything; these CSVs are a plain-text companion).
 """
@@ -13,6 +14,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from wdm_msgs.msg import ControllerState, ParameterEstimates, WingCommand
 
+from wdm_core import basis
 from wdm_core.errors import ConfigError
 from wdm_ros import topics
 from wdm_ros.params import ParamSpec, declare_params
@@ -34,9 +36,8 @@ class StateRecorder(Node):
         os.makedirs(out, exist_ok=True)
         self.files = []
         self.state_w = self._open(os.path.join(out, 'controller_state.csv'), ('stamp_ns',) + STATE_FIELDS)
-        self.est_w = self._open(os.path.join(out, 'estimates.csv'),
-                                ('stamp_ns', 'beta0', 'beta1', 'beta2', 'beta3', 'inertia_ratio', 'inertia',
-                                 'adapting', 'in_deadband'))
+        self.est_w = self._open(os.path.join(out, 'estimates.csv'), None)   # header: with the first message
+        self.est_columns = None
         self.cmd_w = self._open(os.path.join(out, 'wing_cmd.csv'), ('stamp_ns', 'phi', 'xi', 'saturated'))
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
@@ -52,13 +53,22 @@ class StateRecorder(Node):
         fh = open(path, 'w', newline='', encoding='utf-8')
         self.files.append(fh)
         w = csv.writer(fh)
-        w.writerow(header)
+        if header is not None:
+            w.writerow(header)
         return w
 
     def _on_state(self, m: ControllerState) -> None:
         self.state_w.writerow([stamp_to_ns(m.header.stamp)] + [getattr(m, f) for f in STATE_FIELDS])
 
     def _on_est(self, m: ParameterEstimates) -> None:
+        if self.est_columns is None:
+            try:
+                names = basis.names_of_recording(list(m.basis_names), len(m.beta))
+            except ValueError:   # a publisher not naming its basis: the values' positions
+                names = tuple(str(i) for i in range(len(m.beta)))
+            self.est_columns = (('stamp_ns',) + basis.labels(names)
+                                + ('inertia_ratio', 'inertia', 'adapting', 'in_deadband'))
+            self.est_w.writerow(self.est_columns)
         self.est_w.writerow([stamp_to_ns(m.header.stamp), *m.beta, m.inertia_ratio, m.inertia, int(m.adapting),
                              int(m.in_deadband)])
 

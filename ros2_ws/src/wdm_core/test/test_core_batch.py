@@ -57,8 +57,10 @@ def test_cli_writes_results(tmp_path, capsys):
     assert batch.main(['--experiment', 'nope']) == 2
 
 
-def test_summarize_recording_matches_the_run_it_recorded(tmp_path):
-    """The per-cycle summary of a recording (state_recorder's CSV layout) equals the batch runner's own."""
+@pytest.mark.parametrize('header', ['beta_<name>', 'beta0..beta3'])
+def test_summarize_recording_matches_the_run_it_recorded(tmp_path, header):
+    """The per-cycle summary of a recording (state_recorder's CSV layout) equals the batch runner's own;
+    also with the beta columns of a recording from before the basis had names (beta0..beta3)."""
     import csv as _csv
     from wdm_core import batch as _batch
     cfg = Path(__file__).resolve().parents[2] / 'wdm_controller' / 'config'
@@ -72,9 +74,12 @@ def test_summarize_recording_matches_the_run_it_recorded(tmp_path):
         w.writerows([r['stamp_ns'], r['e'], r['cycle']] for r in res.rows)
     with open(tmp_path / 'estimates.csv', 'w', newline='') as fh:
         w = _csv.writer(fh)
-        w.writerow(['stamp_ns', 'beta0', 'beta1', 'beta2', 'beta3', 'inertia_ratio'])
-        w.writerows([r['stamp_ns'], r['beta0'], r['beta1'], r['beta2'], r['beta3'], r['inertia_ratio']]
-                    for r in res.rows)
+        from wdm_core import basis
+        labels = basis.labels(res.basis)
+        assert labels == ('beta_gravity', 'beta_stiffness', 'beta_damping', 'beta_stiffness_nl')
+        names = list(labels) if header == 'beta_<name>' else [f'beta{i}' for i in range(4)]
+        w.writerow(['stamp_ns', *names, 'inertia_ratio'])
+        w.writerows([r['stamp_ns'], *[r[c] for c in labels], r['inertia_ratio']] for r in res.rows)
     with open(tmp_path / 'wing_cmd.csv', 'w', newline='') as fh:
         w = _csv.writer(fh)
         w.writerow(['stamp_ns', 'saturated'])
@@ -86,3 +91,5 @@ def test_summarize_recording_matches_the_run_it_recorded(tmp_path):
         assert mine.saturated == theirs.saturated
         if theirs.rms_deg == theirs.rms_deg:
             assert abs(mine.rms_deg - theirs.rms_deg) < 1e-9
+        assert mine.beta == pytest.approx(theirs.beta, abs=1e-12)
+    assert rec.basis == res.basis and rec.estimates['basis'] == list(res.basis)

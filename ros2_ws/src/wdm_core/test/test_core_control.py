@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from wdm_core import model
-from wdm_core.control import (AdaptiveController, ControllerConfig, basis, control_law, load_estimates_yaml,
+from wdm_core import basis
+from wdm_core.control import (AdaptiveController, ControllerConfig, control_law, load_estimates_yaml,
                               require_spr, save_estimates_yaml, settings_from_params, spr_report)
 from wdm_core.errors import ConfigError
 from wdm_core.params import load_plant_params
@@ -102,7 +103,7 @@ def test_full_nonlinear_moment_differs_only_by_the_drag_linearization():
 
 
 def test_basis_functions():
-    f = basis(0.3, 0.5, math.radians(30), 18.5)
+    f = basis.evaluate(basis.functions(basis.PAPER_BASIS), 0.3, 0.5, math.radians(30), 18.5)
     c = math.cos(0.3)
     assert f == pytest.approx((math.cos(0.3 + math.radians(30)), -0.3 * c, -(0.5 / 18.5) * c, 0.09 * c))
 
@@ -119,7 +120,7 @@ def test_update_law_direction_and_euler_step():
     ctl.adapting = True
     r = ctl.step(ctl.config.period, 0.25)       # theta below theta_d: e > 0
     assert r.e > 0 and r.updated
-    f = basis(0.25, r.theta_dot, ctl.known.psi, ctl.known.u_inf)
+    f = basis.evaluate(ctl.basis_fns, 0.25, r.theta_dot, ctl.known.psi, ctl.known.u_inf)
     # one forward-Euler step of beta_dot = -g1 F e1 from zero
     assert r.beta == pytest.approx(tuple(-ctl.config.period * 0.08 * fi * r.e1 for fi in f), rel=1e-12)
     ctl_deg = _controller(g1=0.08, g2=0.001, deadband=0.0, adaptation_units='deg')
@@ -187,7 +188,12 @@ def test_settings_defaults_and_conversion():
                                           ({'phi_min_deg': 10.0, 'phi_max_deg': 5.0}, 'phi_max_deg'),
                                           ({'trajectory': 'loop'}, 'trajectory'), ({'bogus': 1}, 'bogus'),
                                           ({'deadband_deg': -1.0}, 'deadband_deg'), ({'rate_hz': 0.0}, 'rate_hz'),
-                                          ({'cutoff_hz': 40.0}, 'cutoff_hz'), ({'beta0': [0.0]}, 'beta0'),
+                                          ({'cutoff_hz': 40.0}, 'cutoff_hz'),
+                                          ({'beta_initial': [0.0]}, 'beta_initial'), ({'beta0': [0.0] * 4}, 'beta0'),
+                                          ({'gain_weights': [1.0] * 5}, 'gain_weights'), ({'basis': []}, 'basis'),
+                                          ({'basis': ['gravity', 'gravity']}, 'basis'),
+                                          ({'basis': ['gravity', 'stifness']}, 'basis'),
+                                          ({'pe_beta_min': [-1.0] * 3}, 'pe_beta_min'),
                                           ({'pd_form': 'other'}, 'pd_form')])
 def test_invalid_settings_name_the_parameter(values, param):
     with pytest.raises(ConfigError) as info:

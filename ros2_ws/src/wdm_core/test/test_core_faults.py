@@ -203,7 +203,7 @@ def test_missing_or_unreadable_estimates_file_is_a_cold_start_or_an_error_when_r
     path = tmp_path / 'est.yaml'
     if content is not None:
         path.write_text(content)
-    ctl = settings_from_params({'estimates_file': str(path), 'beta0': [0.5, 0, 0, 0]}).make_controller()
+    ctl = settings_from_params({'estimates_file': str(path), 'beta_initial': [0.5, 0, 0, 0]}).make_controller()
     assert ctl.start_note.startswith('cold start:') and str(path) in ctl.start_note
     assert ctl.beta == [0.5, 0.0, 0.0, 0.0]
     with pytest.raises(ConfigError) as info:
@@ -213,4 +213,4 @@ def test_missing_or_unreadable_estimates_file_is_a_cold_start_or_an_error_when_r
 
 def test_beta0_range():
     with pytest.raises(ConfigError):
-        ControllerConfig(beta0=(1e300, 0.0, 0.0, 0.0)).validate()
+        ControllerConfig(beta_initial=(1e300, 0.0, 0.0, 0.0)).validate()

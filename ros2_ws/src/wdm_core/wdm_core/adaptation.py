@@ -6,7 +6,7 @@ The controller's model of the plant (the paper's modified state equation, SI uni
     J_bar theta_ddot = xi + M_a1k(theta, theta_dot) + M_gk(theta) + beta . F(theta, theta_dot),
     J_bar = Lambda J_nom
 
-is linear in the unknowns p = [beta_0..beta_3 (N m), Lambda (-)]:
+is linear in the unknowns p = [beta_1..beta_n (one per basis function of wdm_core.basis), Lambda (-)]:
 
     y := xi + M_a1k + M_gk = [-F, J_nom theta_ddot] . p
 
@@ -36,14 +36,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from wdm_core import basis
 from wdm_core.errors import ConfigError
 
-N_BETA = 4
-N_PAR = N_BETA + 1
 ADAPTATION_LAWS = ('gradient', 'prediction_error')
 
 #: Parameters of the prediction-error law (ROS names, SI units except ``_deg``), merged into
@@ -57,8 +56,8 @@ PARAM_DEFAULTS: dict[str, Any] = {
     'pe_noise': 1.0,
     'pe_inertia_ratio_min': 0.5,
     'pe_inertia_ratio_max': 2.0,
-    'pe_beta_min': [-10.0, -30.0, -30.0, -60.0],
-    'pe_beta_max': [10.0, 30.0, 30.0, 60.0],
+    'pe_beta_min': None,     # None = -pe_bound of each basis function (wdm_core.basis)
+    'pe_beta_max': None,     # None = +pe_bound of each basis function
     'pe_rms_time_s': 5.0,
 }
 
@@ -76,8 +75,10 @@ PARAM_DOCS: dict[str, tuple[str, Any, Any]] = {
     'pe_noise': ('prediction_error: sample weight m2 in K = P phi/(m2 + phi\'P phi), (N m)^2', 1e-9, 1e9),
     'pe_inertia_ratio_min': ('prediction_error: projection, lower bound of Lambda', 1e-3, 100.0),
     'pe_inertia_ratio_max': ('prediction_error: projection, upper bound of Lambda', 1e-3, 100.0),
-    'pe_beta_min': ('prediction_error: projection, lower bounds of beta_0..3, N m (4 values)', None, None),
-    'pe_beta_max': ('prediction_error: projection, upper bounds of beta_0..3, N m (4 values)', None, None),
+    'pe_beta_min': ('prediction_error: projection, lower bounds of beta, one per basis function, N m per unit '
+                    "of F_i (unset = -pe_bound of each function in wdm_core/basis.py)", None, None),
+    'pe_beta_max': ('prediction_error: projection, upper bounds of beta, one per basis function (unset = '
+                    '+pe_bound of each)', None, None),
     'pe_rms_time_s': ('prediction_error: time constant of the running RMS of the prediction error '
                       '(published as an excitation/fit measure), s', 0.01, 1e4),
 }
@@ -95,8 +96,8 @@ class PredictionErrorSettings:
     noise: float = 1.0                 # (N m)^2
     inertia_ratio_min: float = 0.5
     inertia_ratio_max: float = 2.0
-    beta_min: tuple[float, ...] = (-10.0, -30.0, -30.0, -60.0)   # N m
-    beta_max: tuple[float, ...] = (10.0, 30.0, 30.0, 60.0)       # N m
+    beta_min: tuple[float, ...] = tuple(-basis.BASIS_FUNCTIONS[n].pe_bound for n in basis.PAPER_BASIS)   # N m
+    beta_max: tuple[float, ...] = tuple(basis.BASIS_FUNCTIONS[n].pe_bound for n in basis.PAPER_BASIS)    # N m
     rms_time: float = 5.0              # s
 
     def validate(self) -> 'PredictionErrorSettings':
@@ -114,8 +115,9 @@ class PredictionErrorSettings:
             raise ConfigError('pe_inertia_ratio_min', 'need 0 < pe_inertia_ratio_min < pe_inertia_ratio_max')
         for name in ('beta_min', 'beta_max'):
             value = getattr(self, name)
-            if len(value) != N_BETA or not all(math.isfinite(b) for b in value):
-                raise ConfigError(_ros(name), f'must be {N_BETA} finite numbers (N m), got {value!r}')
+            if len(value) != len(self.beta_min) or not value or not all(math.isfinite(b) for b in value):
+                raise ConfigError(_ros(name), f'must be finite numbers (N m), one per basis function, as many '
+                                  f'as pe_beta_min, got {value!r}')
         if not all(lo < hi for lo, hi in zip(self.beta_min, self.beta_max)):
             raise ConfigError('pe_beta_min', f'each bound must be below pe_beta_max, got {self.beta_min} / {self.beta_max}')
         return self
@@ -135,9 +137,20 @@ def _ros(field: str) -> str:
     return {'period': 'rate_hz', 'rms_time': 'pe_rms_time_s'}.get(field, 'pe_' + field)
 
 
-def settings_from_params(values: Mapping[str, Any], period: float) -> PredictionErrorSettings:
-    """PredictionErrorSettings from parameter values (ROS names, defaults :data:`PARAM_DEFAULTS`); period in s."""
+def settings_from_params(values: Mapping[str, Any], period: float,
+                         names: Sequence[str] = basis.PAPER_BASIS) -> PredictionErrorSettings:
+    """PredictionErrorSettings from parameter values (ROS names, defaults :data:`PARAM_DEFAULTS`); period in s;
+    ``names`` the basis (wdm_core.basis), whose pe_bound gives the box where pe_beta_min/max are unset (None)."""
     v = {**PARAM_DEFAULTS, **values}
+    bounds = [basis.BASIS_FUNCTIONS[n].pe_bound for n in basis.check_basis(names)]
+    if v['pe_beta_min'] is None:
+        v['pe_beta_min'] = [-b for b in bounds]
+    if v['pe_beta_max'] is None:
+        v['pe_beta_max'] = list(bounds)
+    for key in ('pe_beta_min', 'pe_beta_max'):
+        if not isinstance(v[key], (list, tuple)) or len(v[key]) != len(bounds):
+            raise ConfigError(key, f'must be {len(bounds)} numbers (N m), one per basis function '
+                              f'({", ".join(names)}), got {v[key]!r}')
     try:
         s = PredictionErrorSettings(
             period=float(period), filter_lambda=float(v['pe_filter_lambda']), forgetting=float(v['pe_forgetting']),
@@ -224,7 +237,8 @@ def forgetting_factor(cov: np.ndarray, rate: float, period: float, trace_max: fl
 class PredictionErrorLaw:
     """The prediction-error law for n cases at once (n = 1 in the controller).
 
-    ``beta0`` (n, 4) N m and ``ratio0`` (n,) the initial estimates; ``j_nom`` (n,) or scalar kg m^2.
+    ``beta0`` (n, m) (one column per basis function, N m per unit of F_i; m = the settings' box) and
+    ``ratio0`` (n,) the initial estimates; ``j_nom`` (n,) or scalar kg m^2.
     Call :meth:`step` once per control step, after the command of that step is known.
     """
 
@@ -238,16 +252,22 @@ class PredictionErrorLaw:
         self.g0, self.g1 = foh_matrices(settings.filter_lambda, settings.period)
         self.lower, self.upper = settings.lower, settings.upper
         self.rms_alpha = 1.0 - math.exp(-settings.period / settings.rms_time)
+        self.n_beta = len(settings.beta_min)
+        self.n_par = self.n_beta + 1
         self.reset(beta0, np.broadcast_to(np.asarray(ratio0, dtype=float), (self.n,)))
-        self.filter_state = np.zeros((self.n, 7, 2))   # channels: xi, known, F0..F3, theta; states w1, w2
-        self.u_prev = np.zeros((self.n, 7))
+        self.n_ch = self.n_beta + 3
+        self.filter_state = np.zeros((self.n, self.n_ch, 2))   # channels: xi, known, F_1..F_m, theta; states w1, w2
+        self.u_prev = np.zeros((self.n, self.n_ch))
         self.started = False
 
     def reset(self, beta: np.ndarray, ratio: np.ndarray) -> None:
-        """Estimates to (beta (n, 4) N m, Lambda (n,)), covariance to P0 (the filter keeps its states)."""
-        self.p = project_box(np.column_stack([np.atleast_2d(beta), np.asarray(ratio, dtype=float)]),
-                             self.lower, self.upper)
-        self.cov = np.broadcast_to(np.eye(N_PAR) * self.s.p0, (self.n, N_PAR, N_PAR)).copy()
+        """Estimates to (beta (n, m) N m per unit of F_i, Lambda (n,)), covariance to P0 (the filter keeps its states)."""
+        p = np.column_stack([np.atleast_2d(beta), np.asarray(ratio, dtype=float)])
+        if p.shape[1] != self.n_par:
+            raise ConfigError('beta_initial', f'needs {self.n_beta} values (one per basis function), got '
+                              f'{p.shape[1] - 1}')
+        self.p = project_box(p, self.lower, self.upper)
+        self.cov = np.broadcast_to(np.eye(self.n_par) * self.s.p0, (self.n, self.n_par, self.n_par)).copy()
         self.eps_ms = np.zeros(self.n)
         self.eps = np.zeros(self.n)
 
@@ -257,13 +277,13 @@ class PredictionErrorLaw:
 
     @property
     def beta(self) -> np.ndarray:
-        """(n, 4) beta estimates, N m."""
-        return self.p[:, :N_BETA]
+        """(n, m) beta estimates, N m per unit of F_i."""
+        return self.p[:, :self.n_beta]
 
     @property
     def inertia_ratio(self) -> np.ndarray:
         """(n,) Lambda estimates."""
-        return self.p[:, N_BETA]
+        return self.p[:, self.n_beta]
 
     def excitation(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(RMS of the prediction error (N m), trace of P, smallest eigenvalue of P), each (n,)."""
@@ -272,7 +292,7 @@ class PredictionErrorLaw:
     def step(self, theta: np.ndarray, known: np.ndarray, xi_applied: np.ndarray, f: np.ndarray,
              adapt: np.ndarray | bool = True) -> None:
         """Take step k's signals: theta (n,) rad, known = M_a1k + M_gk (n,) N m, the applied (clipped)
-        xi (n,) N m, the basis F (n, 4).
+        xi (n,) N m, the basis F (n, m).
 
         The filter is first advanced from t_(k-1) to t_k (xi_(k-1) held: zero-order hold; theta, known and
         F, continuous signals, interpolated linearly between their samples: first-order hold), then the
@@ -282,7 +302,7 @@ class PredictionErrorLaw:
         u = np.column_stack([xi_applied, known, f, theta])
         if not self.started:
             # as if every input had been constant forever: w1 = u / lambda^2, w2 = 0 (no start-up transient)
-            self.filter_state = np.zeros((self.n, 7, 2))
+            self.filter_state = np.zeros((self.n, self.n_ch, 2))
             self.filter_state[:, :, 0] = u / (lam * lam)
             self.started = True
             self.u_prev = u
@@ -295,8 +315,8 @@ class PredictionErrorLaw:
         self.u_prev = u
         l2 = lam * lam
         y_f = l2 * (x[:, 0, 0] + x[:, 1, 0])
-        f_f = l2 * x[:, 2:6, 0]
-        a_f = l2 * (theta - 2.0 * lam * x[:, 6, 1] - l2 * x[:, 6, 0])
+        f_f = l2 * x[:, 2:2 + self.n_beta, 0]
+        a_f = l2 * (theta - 2.0 * lam * x[:, -1, 1] - l2 * x[:, -1, 0])
         phi = np.column_stack([-f_f, self.j_nom * a_f])
         mu = forgetting_factor(self.cov, self.s.forgetting, self.s.period, self.s.trace_max)
         p_new, cov_new, eps = rls_update(self.p, self.cov, phi, y_f, self.s.noise, mu)

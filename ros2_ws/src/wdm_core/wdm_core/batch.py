@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Optional, Sequence
 
+from wdm_core import basis
 from wdm_core.control import (AdaptiveController, StepResult, load_params_yaml, save_estimates_yaml,
                               settings_from_params)
 from wdm_core.errors import ConfigError
@@ -74,7 +75,7 @@ class CycleStats:
     rms_true_deg: float     # with the true (unquantized) angle
     saturated: int          # steps with phi clipped
     updates: int            # steps with an estimate update
-    beta: tuple[float, ...]
+    beta: tuple[float, ...]     # one per basis function (BatchResult.basis), N*m per unit of F_i
     inertia_ratio: float
 
 
@@ -86,6 +87,7 @@ class BatchResult:
     cycles: list[CycleStats] = field(default_factory=list)
     estimates: dict[str, Any] = field(default_factory=dict)
     steps: int = 0
+    basis: tuple[str, ...] = basis.PAPER_BASIS   # names of the basis functions (wdm_core.basis), one per beta
 
     def steady_state(self, tol_deg: float = 0.05, rel: float = 0.15) -> tuple[float, float]:
         """(steady-state RMS (deg): mean of the last two cycles, time to steady state (s)).
@@ -156,7 +158,8 @@ def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duratio
     plant_values = {**plant_values, 'lockstep': True, 'max_sim_time_s': float(duration)}
     pcfg = plant_sim_config(plant_values)
     plant = build_plant(pcfg)
-    result = BatchResult()
+    result = BatchResult(basis=ctl.config.basis)
+    labels = basis.labels(ctl.config.basis)
     acc: dict[int, list[float]] = {}
     k = 0
     t_start_ns: Optional[int] = None
@@ -168,7 +171,7 @@ def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duratio
         res = ctl.step((ns - t_start_ns) * 1e-9, s.theta_measured, True)
         _accumulate(acc, res, s.theta_true)
         if keep_rows:
-            result.rows.append(_row(ns, res, s.theta_true, s.phi_measured))
+            result.rows.append(_row(ns, res, s.theta_true, s.phi_measured, labels))
         t_next = (k + 1) * pcfg.step_period
         if pcfg.max_sim_time > 0.0 and t_next > pcfg.max_sim_time + 1e-12:
             break
@@ -202,24 +205,27 @@ def _accumulate(acc: dict[int, list], res: StepResult, theta_true: float) -> Non
     a[7] = res.inertia_ratio
 
 
-ROW_FIELDS = ('stamp_ns', 't', 'theta', 'theta_true', 'theta_dot', 'theta_ddot', 'theta_d', 'theta_d_dot',
-              'theta_d_ddot', 'e', 'e1', 'xi', 'phi_cmd', 'phi', 'phi_measured', 'saturated', 'beta0', 'beta1',
-              'beta2', 'beta3', 'inertia_ratio', 'in_deadband', 'updated', 'cycle')
+def row_fields(names: Sequence[str] = basis.PAPER_BASIS) -> tuple[str, ...]:
+    """Columns of the per-step rows (steps.csv): one ``beta_<name>`` per basis function (wdm_core.basis)."""
+    return (('stamp_ns', 't', 'theta', 'theta_true', 'theta_dot', 'theta_ddot', 'theta_d', 'theta_d_dot',
+             'theta_d_ddot', 'e', 'e1', 'xi', 'phi_cmd', 'phi', 'phi_measured', 'saturated')
+            + basis.labels(names) + ('inertia_ratio', 'in_deadband', 'updated', 'cycle'))
 
 
-def _row(ns: int, r: StepResult, theta_true: float, phi_measured: float) -> dict[str, float]:
+def _row(ns: int, r: StepResult, theta_true: float, phi_measured: float,
+         labels: Sequence[str]) -> dict[str, float]:
     return {'stamp_ns': ns, 't': r.t, 'theta': r.theta, 'theta_true': theta_true, 'theta_dot': r.theta_dot,
             'theta_ddot': r.theta_ddot, 'theta_d': r.theta_d, 'theta_d_dot': r.theta_d_dot,
             'theta_d_ddot': r.theta_d_ddot, 'e': r.e, 'e1': r.e1, 'xi': r.xi, 'phi_cmd': r.phi_cmd, 'phi': r.phi,
-            'phi_measured': phi_measured, 'saturated': int(r.saturated), 'beta0': r.beta[0], 'beta1': r.beta[1],
-            'beta2': r.beta[2], 'beta3': r.beta[3], 'inertia_ratio': r.inertia_ratio,
+            'phi_measured': phi_measured, 'saturated': int(r.saturated), **dict(zip(labels, r.beta)),
+            'inertia_ratio': r.inertia_ratio,
             'in_deadband': int(r.in_deadband), 'updated': int(r.updated), 'cycle': r.cycle}
 
 
-def write_csv(path: str, rows: Iterable[dict[str, float]]) -> None:
-    """Per-step rows to CSV (SI units, stamp in ns)."""
+def write_csv(path: str, rows: Iterable[dict[str, float]], names: Sequence[str] = basis.PAPER_BASIS) -> None:
+    """Per-step rows to CSV (SI units, stamp in ns); ``names`` the basis of the run (BatchResult.basis)."""
     with open(path, 'w', newline='', encoding='utf-8') as fh:
-        w = csv.DictWriter(fh, fieldnames=ROW_FIELDS)
+        w = csv.DictWriter(fh, fieldnames=row_fields(names))
         w.writeheader()
         for row in rows:
             w.writerow(row)
@@ -229,7 +235,7 @@ def summary_dict(result: BatchResult) -> dict[str, Any]:
     """JSON-ready summary: cycles (deg), steady state, final estimates."""
     steady, t_ss = result.steady_state()
     tail = [c.rms_true_deg for c in result.cycles if c.rms_true_deg == c.rms_true_deg][-2:]
-    return {'steps': result.steps, 'steady_rms_deg': steady, 'time_to_steady_s': t_ss,
+    return {'steps': result.steps, 'basis': list(result.basis), 'steady_rms_deg': steady, 'time_to_steady_s': t_ss,
             'steady_rms_true_deg': sum(tail) / len(tail) if tail else math.nan,
             'estimates': result.estimates,
             'cycles': [{'cycle': c.cycle, 't_end': c.t_end, 'rms_deg': c.rms_deg, 'max_deg': c.max_deg,
@@ -259,18 +265,24 @@ def summarize_recording(directory: str, period: float = 16.7) -> BatchResult:
     Cycles come from the maneuver_cycle field; a cycle counts as full when the next one follows it or it
     spans at least 99 % of ``period`` (s).  Rows of a held safe command (e = NaN) are left out.
     Estimates per cycle are the last ones stamped in it; a step counts as an update when its estimates
-    differ from the previous step's, as saturated when its wing command says so.
+    differ from the previous step's, as saturated when its wing command says so.  The beta columns are
+    ``beta_<name>`` (wdm_core.basis), or in a recording from before the basis had names beta0..beta3 (the
+    paper's four).
     """
     state_path = os.path.join(directory, 'controller_state.csv')
     if not os.path.isfile(state_path):
         raise ConfigError('recording', f'no controller_state.csv in {directory!r}')
     est: dict[int, tuple[tuple[float, ...], float]] = {}
     est_rows = []
+    names: tuple[str, ...] = basis.PAPER_BASIS
     est_path = os.path.join(directory, 'estimates.csv')
     if os.path.isfile(est_path):
         with open(est_path, encoding='utf-8') as fh:
-            est_rows = [(int(r['stamp_ns']), tuple(float(r[f'beta{i}']) for i in range(4)), float(r['inertia_ratio']))
-                        for r in csv.DictReader(fh)]
+            reader = csv.DictReader(fh)
+            if reader.fieldnames:     # (empty: the controller published no estimates)
+                columns, names = _beta_columns(list(reader.fieldnames), est_path)
+                est_rows = [(int(r['stamp_ns']), tuple(float(r[c]) for c in columns), float(r['inertia_ratio']))
+                            for r in reader]
     by_stamp = {ns: (b, lam) for ns, b, lam in est_rows}
     # an update is a step whose estimates differ from the previous step's
     updated = {ns for (_, b0, l0), (ns, b, lam) in zip(est_rows, est_rows[1:]) if (b, lam) != (b0, l0)}
@@ -298,24 +310,36 @@ def summarize_recording(directory: str, period: float = 16.7) -> BatchResult:
             a[6] += ns in updated
             if ns in by_stamp:
                 est[c] = by_stamp[ns]
-    result = BatchResult(steps=sum(a[0] for a in acc.values()))
+    result = BatchResult(steps=sum(a[0] for a in acc.values()), basis=names)
     for c in sorted(acc):
         n, sq, mx, first, last, n_sat, n_upd = acc[c]
         full = c != max(acc) or (last - first) * 1e-9 >= 0.99 * period - 0.05   # followed by the next cycle
-        beta, lam = est.get(c, ((math.nan,) * 4, math.nan))
+        beta, lam = est.get(c, ((math.nan,) * len(names), math.nan))
         result.cycles.append(CycleStats(cycle=c, t_end=(last - (t0 or 0)) * 1e-9,
                                         rms_deg=math.degrees(math.sqrt(sq / n)) if full else math.nan,
                                         max_deg=math.degrees(mx) if full else math.nan, rms_true_deg=math.nan,
                                         saturated=n_sat, updates=n_upd, beta=beta, inertia_ratio=lam))
     if est_rows:
         _, b, lam = est_rows[-1]
-        result.estimates = {'beta': list(b), 'inertia_ratio': lam}
+        result.estimates = {'beta': list(b), 'basis': list(names), 'inertia_ratio': lam}
     return result
+
+
+def _beta_columns(header: Sequence[str], path: str) -> tuple[list[str], tuple[str, ...]]:
+    """(beta columns in order, basis names) of an estimates.csv header: ``beta_<name>`` columns, or the
+    paper's four as beta0..beta3 (recordings from before the basis had names)."""
+    cols = [h for h in header if h.startswith('beta_')]
+    if cols:
+        return cols, tuple(h[len('beta_'):] for h in cols)
+    old = [f'beta{i}' for i in range(len(basis.PAPER_BASIS))]
+    if all(c in header for c in old):
+        return old, basis.PAPER_BASIS
+    raise ConfigError('recording', f'{path!r} has no beta columns (beta_<name> or beta0..beta3): {list(header)}')
 
 
 def format_markdown(name: str, result: BatchResult) -> str:
     """Markdown table rows: cycle, RMS and max error (deg), estimates at the cycle's end; then steady state."""
-    lines = [f'**{name}**', '', '| cycle | end (s) | RMS (deg) | max (deg) | beta_0..3 (N m) | Lambda |',
+    lines = [f'**{name}**', '', f'| cycle | end (s) | RMS (deg) | max (deg) | {", ".join(basis.labels(result.basis))} | Lambda |',
              '|---:|---:|---:|---:|---|---:|']
     for c in result.cycles:
         if c.rms_deg != c.rms_deg:
@@ -388,7 +412,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             print((format_markdown if args.markdown else format_summary)(label, result), flush=True)
             if args.out and not grid:
                 os.makedirs(args.out, exist_ok=True)
-                write_csv(os.path.join(args.out, 'steps.csv'), result.rows)
+                write_csv(os.path.join(args.out, 'steps.csv'), result.rows, result.basis)
                 with open(os.path.join(args.out, 'summary.json'), 'w', encoding='utf-8') as fh:
                     json.dump({'name': name, 'files': files, **summary_dict(result)}, fh, indent=1)
                 save_estimates_yaml(os.path.join(args.out, 'estimates.yaml'), result.estimates)

@@ -7,7 +7,8 @@ Plant, in the paper's modified state equation (SI units):
 Control law (``pd_form='inertia_scaled'``, the Eq. (3) form; see docs/controller.md (a)):
 
     xi = J_bar (theta_d_ddot + kd e_dot + kp e) - M_a1k - M_gk - beta_bar . F
-    F  = [cos(theta + psi), -theta cos(theta), -(theta_dot/U) cos(theta), theta |theta| cos(theta)]
+    F  = the basis functions of wdm_core.basis (parameter ``basis``); the paper's four by default:
+         [cos(theta + psi), -theta cos(theta), -(theta_dot/U) cos(theta), theta |theta| cos(theta)]
     phi = xi / M_a2, clipped to the servo travel
 
 with e = theta_d - theta (rad), J_bar = inertia_ratio * J_nom, the known terms M_a1k, M_a2, M_gk
@@ -30,21 +31,27 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any, Optional
+from typing import Any, Optional, Sequence
 
 import numpy as np
-from wdm_core import adaptation, model, servo_comp
+from wdm_core import adaptation, basis, model, servo_comp
+from wdm_core.basis import PAPER_BASIS
 from wdm_core.errors import ConfigError
 from wdm_core.estimator import DEFAULT_CUTOFF_HZ, DEFAULT_PERIOD, Estimator
 from wdm_core.input_guard import GUARD_PARAM_DEFAULTS
 from wdm_core.params import PlantParams
 from wdm_core.trajectory import Trajectory
 
-N_BETA = 4
 #: Declared ranges of the estimates (the node's parameters inertia_ratio0 and beta_bound use the same):
-#: a warm-start file or beta0 outside them is refused.
+#: a warm-start file or beta_initial outside them is refused.
 INERTIA_RATIO_RANGE = (1e-3, 100.0)
-BETA_LIMIT = 1e3   # N*m, |beta_i| <= BETA_LIMIT
+BETA_LIMIT = 1e3   # N*m (per unit of F_i), |beta_i| <= BETA_LIMIT
+#: Parameters that were renamed: a parameter file still setting the old name is refused with this sentence.
+RENAMED_PARAMS: dict[str, str] = {
+    'beta0': "was renamed 'beta_initial' (the initial beta estimates, one per function of the parameter 'basis', "
+             "so that beta0 is never both the vector and the paper's first component); rename it in the "
+             "parameter file",
+}
 
 
 # ----------------------------------------------------------------------------- SPR check
@@ -122,8 +129,9 @@ class ControllerConfig:
     phi_min: float = math.radians(-45.0)   # rad, servo travel
     phi_max: float = math.radians(45.0)    # rad
     adapt: bool = True
-    beta0: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)   # N*m
-    gain_weights: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)  # per-basis multipliers of g1
+    basis: tuple[str, ...] = PAPER_BASIS                # names of the basis functions (wdm_core.basis)
+    beta_initial: tuple[float, ...] = (0.0,) * len(PAPER_BASIS)   # N*m per unit of F_i, one per function
+    gain_weights: tuple[float, ...] = (1.0,) * len(PAPER_BASIS)   # per-basis multipliers of g1
     inertia_ratio0: float = 1.0
     projection: bool = False
     inertia_ratio_min: float = 0.3
@@ -158,10 +166,18 @@ class ControllerConfig:
             raise ConfigError('saturation_policy', f"must be 'skip' or 'update', got {self.saturation_policy!r}")
         if not self.phi_min < self.phi_max:
             raise ConfigError('phi_max', f'must exceed phi_min ({self.phi_min} rad), got {self.phi_max}')
-        if len(self.beta0) != N_BETA or not all(math.isfinite(b) and abs(b) <= BETA_LIMIT for b in self.beta0):
-            raise ConfigError('beta0', f'must be {N_BETA} finite numbers (N*m) within +-{BETA_LIMIT:g}, got {self.beta0!r}')
-        if len(self.gain_weights) != N_BETA or not all(math.isfinite(w) and w > 0 for w in self.gain_weights):
-            raise ConfigError('gain_weights', f'must be {N_BETA} positive numbers, got {self.gain_weights!r}')
+        names = basis.check_basis(self.basis)
+        per = f'{len(names)} (one per basis function: {", ".join(names)})'
+        if len(self.beta_initial) != len(names) or not all(math.isfinite(b) and abs(b) <= BETA_LIMIT
+                                                           for b in self.beta_initial):
+            raise ConfigError('beta_initial', f'must be {per} finite numbers (N*m) within +-{BETA_LIMIT:g}, '
+                              f'got {list(self.beta_initial)!r}')
+        if len(self.gain_weights) != len(names) or not all(math.isfinite(w) and w > 0 for w in self.gain_weights):
+            raise ConfigError('gain_weights', f'must be {per} positive numbers, got {list(self.gain_weights)!r}')
+        if self.pe is not None:
+            for name in ('beta_min', 'beta_max'):
+                if len(getattr(self.pe, name)) != len(names):
+                    raise ConfigError('pe_' + name, f'must be {per} numbers (N*m), got {list(getattr(self.pe, name))!r}')
         if self.inertia_ratio0 <= 0.0:
             raise ConfigError('inertia_ratio0', f'must be > 0, got {self.inertia_ratio0}')
         if not 0.0 < self.inertia_ratio_min < self.inertia_ratio_max:
@@ -185,15 +201,6 @@ class ControllerConfig:
         require_spr(kp, kd, self.ke)
 
 
-def basis(theta: float, theta_dot: float, psi: float, u_inf: float) -> tuple[float, float, float, float]:
-    """The paper's four basis functions F (theta in rad, theta_dot in rad/s, psi in rad, u_inf in m/s).
-
-    The unknown moment is modelled as beta . F (N*m), F dimensionless except F[2] in rad/m.
-    """
-    c = math.cos(theta)
-    return (math.cos(theta + psi), -theta * c, -(theta_dot / u_inf) * c, theta * abs(theta) * c)
-
-
 # ----------------------------------------------------------------------------- the law
 @dataclass(frozen=True)
 class StepResult:
@@ -214,7 +221,7 @@ class StepResult:
     phi: float              # sent to the servo (saturated)
     saturated: bool
     m_a2: float             # N*m/rad
-    beta: tuple[float, float, float, float]     # after this step's update
+    beta: tuple[float, ...]     # after this step's update, one per basis function (N*m per unit of F_i)
     inertia_ratio: float
     inertia: float          # kg*m^2
     adapting: bool
@@ -225,14 +232,17 @@ class StepResult:
 
 def control_law(theta: float, theta_dot: float, theta_d: float, theta_d_dot: float, theta_d_ddot: float,
                 beta: tuple[float, ...], inertia: float, kp: float, kd: float, known: PlantParams,
-                pd_form: str = 'inertia_scaled') -> tuple[float, float, tuple[float, float, float, float]]:
+                pd_form: str = 'inertia_scaled',
+                fns: Sequence[basis.BasisFn] = basis.functions(basis.PAPER_BASIS),
+                ) -> tuple[float, float, tuple[float, ...]]:
     """xi (N*m), M_a2 (N*m/rad) and F for the state (rad, rad/s), reference (rad, rad/s, rad/s^2),
-    estimates beta (N*m) and inertia J_bar (kg*m^2), with the known terms ``known`` (Table 2)."""
+    estimates beta (N*m per unit of F_i) and inertia J_bar (kg*m^2), with the known terms ``known``
+    (Table 2) and the basis functions ``fns`` (wdm_core.basis; the paper's four by default)."""
     e = theta_d - theta
     e_dot = theta_d_dot - theta_dot
     m_a1k, m_a2 = model.known_aero_moment_split(theta, theta_dot, known)
     m_gk = model.gravity_moment(theta, known)
-    f = basis(theta, theta_dot, known.psi, known.u_inf)
+    f = basis.evaluate(fns, theta, theta_dot, known.psi, known.u_inf)
     if pd_form == 'inertia_scaled':
         xi = inertia * (theta_d_ddot + kd * e_dot + kp * e)
     else:
@@ -258,7 +268,8 @@ class AdaptiveController:
         self.trajectory = trajectory if trajectory is not None else Trajectory.preset('baseline')
         self.estimator = Estimator(config.period, config.cutoff_hz)
         self.adapting = config.adapt
-        self.beta: list[float] = list(config.beta0)
+        self.basis_fns = basis.functions(config.basis)
+        self.beta: list[float] = list(config.beta_initial)
         self.inertia_ratio = config.inertia_ratio0
         self.law: Optional[adaptation.PredictionErrorLaw] = None
         self.servo_model: Optional[servo_comp.ServoModel] = None
@@ -273,8 +284,8 @@ class AdaptiveController:
 
     # -- estimates
     def reset_estimates(self) -> None:
-        """Back to the configured initial estimates (beta0, inertia_ratio0)."""
-        self.beta = list(self.config.beta0)
+        """Back to the configured initial estimates (beta_initial, inertia_ratio0)."""
+        self.beta = list(self.config.beta_initial)
         self.inertia_ratio = self.config.inertia_ratio0
         self._reset_law()
 
@@ -288,8 +299,10 @@ class AdaptiveController:
         self.inertia_ratio = float(self.law.inertia_ratio[0])
 
     def estimates(self) -> dict[str, Any]:
-        """Current estimates: beta (N*m, list of 4), inertia_ratio, inertia (kg*m^2), j_nom (kg*m^2)."""
-        return {'beta': [float(b) for b in self.beta], 'inertia_ratio': float(self.inertia_ratio),
+        """Current estimates: beta (list, one per basis function, N*m per unit of F_i), basis (their names),
+        inertia_ratio, inertia (kg*m^2), j_nom (kg*m^2)."""
+        return {'beta': [float(b) for b in self.beta], 'basis': list(self.config.basis),
+                'inertia_ratio': float(self.inertia_ratio),
                 'inertia': float(self.inertia_ratio * self.j_nom), 'j_nom': float(self.j_nom)}
 
     def excitation(self) -> dict[str, float]:
@@ -305,7 +318,15 @@ class AdaptiveController:
             beta = [float(b) for b in data['beta']]
             ratio = float(data['inertia_ratio'])
         except (KeyError, TypeError, ValueError) as exc:
-            raise ConfigError(source, f'needs beta (4 numbers) and inertia_ratio: {exc}') from None
+            raise ConfigError(source, f'needs beta (one number per basis function) and inertia_ratio: {exc}') from None
+        recorded = data.get('basis', [])
+        try:   # a file from before the estimates named their basis: the paper's four
+            names = basis.names_of_recording(recorded if isinstance(recorded, (list, tuple)) else [recorded], len(beta))
+        except ValueError as exc:
+            raise ConfigError(source, str(exc)) from None
+        if names != tuple(self.config.basis):
+            raise ConfigError(source, f'holds estimates for the basis {list(names)}, but the controller uses '
+                              f'{list(self.config.basis)} (parameter basis)')
         check_estimates(self.config, beta, ratio, source)
         self.beta = beta
         self.inertia_ratio = ratio
@@ -329,7 +350,7 @@ class AdaptiveController:
         e1 = e_dot + cfg.ke * e
         inertia = self.inertia_ratio * self.j_nom
         xi, m_a2, f = control_law(theta, theta_dot, theta_d, theta_d_dot, theta_d_ddot, self.beta, inertia,
-                                  cfg.kp, cfg.kd, self.known, cfg.pd_form)
+                                  cfg.kp, cfg.kd, self.known, cfg.pd_form, self.basis_fns)
         if abs(m_a2) > 1e-9:
             phi_cmd = xi / m_a2
         else:   # no authority: push towards the requested moment's side
@@ -383,12 +404,14 @@ class AdaptiveController:
 
 
 def check_estimates(config: ControllerConfig, beta: list[float], ratio: float, source: str = 'estimates') -> None:
-    """ConfigError(source) unless beta (N*m, 4 values) and the inertia ratio lie in the parameters' ranges:
-    |beta_i| <= BETA_LIMIT, ratio in INERTIA_RATIO_RANGE, and with projection on, inside its bounds too."""
+    """ConfigError(source) unless beta (one value per basis function, N*m per unit of F_i) and the inertia
+    ratio lie in the parameters' ranges: |beta_i| <= BETA_LIMIT, ratio in INERTIA_RATIO_RANGE, and with
+    projection on, inside its bounds too."""
     lo, hi = INERTIA_RATIO_RANGE
-    if len(beta) != N_BETA or not all(math.isfinite(b) and abs(b) <= BETA_LIMIT for b in beta):
-        raise ConfigError(source, f'beta must be {N_BETA} finite numbers within +-{BETA_LIMIT:g} N*m '
-                          f'(the range of beta0), got {beta}')
+    n = len(config.basis)
+    if len(beta) != n or not all(math.isfinite(b) and abs(b) <= BETA_LIMIT for b in beta):
+        raise ConfigError(source, f'beta must be {n} finite numbers (one per basis function) within '
+                          f'+-{BETA_LIMIT:g} N*m (the range of beta_initial), got {beta}')
     if not (math.isfinite(ratio) and lo <= ratio <= hi):
         raise ConfigError(source, f'inertia_ratio must be in [{lo:g}, {hi:g}] (the range of inertia_ratio0), got {ratio}')
     if config.projection and (any(abs(b) > config.beta_bound for b in beta)
@@ -432,8 +455,9 @@ PARAM_DEFAULTS: dict[str, Any] = {
     'phi_min_deg': -45.0,
     'phi_max_deg': 45.0,
     'adapt': True,
-    'beta0': [0.0, 0.0, 0.0, 0.0],
-    'gain_weights': [1.0, 1.0, 1.0, 1.0],
+    'basis': list(basis.PAPER_BASIS),
+    'beta_initial': None,    # None = per_basis_defaults: 0 for each basis function (cold start)
+    'gain_weights': None,    # None = per_basis_defaults: 1 for each basis function
     'inertia_ratio0': 1.0,
     'projection': False,
     'inertia_ratio_min': 0.3,
@@ -478,7 +502,7 @@ class ControllerSettings:
             except ConfigError as exc:
                 if self.estimates_file_required:
                     raise ConfigError('estimates_file', exc.message + ' (estimates_file_required is true)') from None
-                controller.start_note = (f'cold start: estimates_file unusable ({exc.message}); using beta0 and '
+                controller.start_note = (f'cold start: estimates_file unusable ({exc.message}); using beta_initial and '
                                          'inertia_ratio0 (set estimates_file_required: true to refuse instead)')
             else:
                 controller.load_estimates(data, 'estimates_file')
@@ -489,12 +513,18 @@ class ControllerSettings:
 def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
     """Convert parameter values (ROS names, degrees in ``_deg`` keys) to validated settings.
 
-    Missing keys take :data:`PARAM_DEFAULTS`; unknown keys raise ConfigError.
+    Missing keys take :data:`PARAM_DEFAULTS` (the per-basis ones, None, :func:`per_basis_defaults` for
+    the chosen basis); unknown or renamed (:data:`RENAMED_PARAMS`) keys raise ConfigError.
     """
+    renamed = sorted(set(values) & set(RENAMED_PARAMS))
+    if renamed:
+        raise ConfigError(renamed[0], RENAMED_PARAMS[renamed[0]])
     unknown = sorted(set(values) - set(PARAM_DEFAULTS) - {'use_sim_time'})
     if unknown:
         raise ConfigError(unknown[0], f'unknown parameter; known: {sorted(PARAM_DEFAULTS)}')
     v = {**PARAM_DEFAULTS, **{k: val for k, val in values.items() if k != 'use_sim_time'}}
+    names = basis.check_basis(v['basis'])
+    v.update({k: d for k, d in per_basis_defaults(names).items() if v.get(k) is None})
     if v['trigger'] not in ('timer', 'sample'):
         raise ConfigError('trigger', f"must be 'timer' or 'sample', got {v['trigger']!r}")
     for name in ('rate_hz', 'stale_periods'):
@@ -503,15 +533,17 @@ def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
     if not math.isfinite(v['safe_phi_deg']):
         raise ConfigError('safe_phi_deg', 'must be finite')
     try:
-        beta0 = tuple(float(b) for b in v['beta0'])
+        beta_initial = tuple(float(b) for b in v['beta_initial'])
     except (TypeError, ValueError):
-        raise ConfigError('beta0', f"must be {N_BETA} numbers (N*m), got {v['beta0']!r}") from None
+        raise ConfigError('beta_initial', f"must be {len(names)} numbers (N*m), one per basis function "
+                          f"({', '.join(names)}), got {v['beta_initial']!r}") from None
     try:
         gain_weights = tuple(float(w) for w in v['gain_weights'])
     except (TypeError, ValueError):
-        raise ConfigError('gain_weights', f"must be {N_BETA} numbers, got {v['gain_weights']!r}") from None
+        raise ConfigError('gain_weights', f"must be {len(names)} numbers, one per basis function "
+                          f"({', '.join(names)}), got {v['gain_weights']!r}") from None
     law = adaptation.check_law(v['adaptation_law'])
-    pe = adaptation.settings_from_params(v, 1.0 / float(v['rate_hz']))
+    pe = adaptation.settings_from_params(v, 1.0 / float(v['rate_hz']), names)
     try:
         config = ControllerConfig(
             kp=float(v['kp']), kd=float(v['kd']), ke=float(v['ke']), g1=float(v['g1']), g2=float(v['g2']),
@@ -520,7 +552,7 @@ def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
             adaptation_units=str(v['adaptation_units']), update_sign=str(v['update_sign']),
             saturation_policy=str(v['saturation_policy']), inertia_regressor=str(v['inertia_regressor']),
             phi_min=math.radians(float(v['phi_min_deg'])), phi_max=math.radians(float(v['phi_max_deg'])),
-            adapt=bool(v['adapt']), beta0=beta0, gain_weights=gain_weights,  # type: ignore[arg-type]
+            adapt=bool(v['adapt']), basis=names, beta_initial=beta_initial, gain_weights=gain_weights,
             inertia_ratio0=float(v['inertia_ratio0']), projection=bool(v['projection']),
             inertia_ratio_min=float(v['inertia_ratio_min']), inertia_ratio_max=float(v['inertia_ratio_max']),
             beta_bound=float(v['beta_bound']), adaptation_law=law, pe=pe,
@@ -549,6 +581,15 @@ def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
                               estimates_file_required=bool(v['estimates_file_required']))
 
 
+def per_basis_defaults(names: Sequence[str]) -> dict[str, list[float]]:
+    """Defaults of the parameters with one value per basis function (names from wdm_core.basis): beta_initial
+    0 (N*m per unit of F_i), gain_weights 1, the prediction-error box pe_beta_min/max -/+ each function's
+    ``pe_bound`` (N*m per unit of F_i)."""
+    rows = [basis.BASIS_FUNCTIONS[n] for n in basis.check_basis(names)]
+    return {'beta_initial': [0.0] * len(rows), 'gain_weights': [1.0] * len(rows),
+            'pe_beta_min': [-r.pe_bound for r in rows], 'pe_beta_max': [r.pe_bound for r in rows]}
+
+
 def load_params_yaml(path: str, node_name: str = 'adaptive_controller') -> dict[str, Any]:
     """The ``<node_name>: ros__parameters:`` block of a ROS params file (also ``/**``), as a dict."""
     import yaml
@@ -570,7 +611,9 @@ def save_estimates_yaml(path: str, estimates: dict[str, Any], t: float = math.na
     import os
 
     import yaml
-    data = {'beta': [float(b) for b in estimates['beta']], 'inertia_ratio': float(estimates['inertia_ratio']),
+    data = {'beta': [float(b) for b in estimates['beta']],
+            'basis': [str(n) for n in estimates.get('basis', basis.PAPER_BASIS)],
+            'inertia_ratio': float(estimates['inertia_ratio']),
             'inertia': float(estimates['inertia']), 'j_nom': float(estimates['j_nom'])}
     if math.isfinite(t):
         data['t'] = float(t)
@@ -578,7 +621,8 @@ def save_estimates_yaml(path: str, estimates: dict[str, Any], t: float = math.na
     os.makedirs(directory, exist_ok=True)
     tmp = path + '.tmp'
     with open(tmp, 'w', encoding='utf-8') as fh:
-        fh.write('# Adaptive controller estimates (beta in N*m, inertia in kg*m^2); load with estimates_file\n')
+        fh.write('# Adaptive controller estimates (beta in N*m per unit of its basis function, named in basis; '
+                 'inertia in kg*m^2); load with estimates_file\n')
         yaml.safe_dump(data, fh, sort_keys=False)
     os.replace(tmp, path)
 

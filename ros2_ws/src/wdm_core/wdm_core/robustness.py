@@ -153,8 +153,11 @@ def _worker(args: tuple[list[vecsim.CaseSpec], float, Optional[float], list[int]
 def _concat(parts: Sequence[vecsim.VecResult]) -> vecsim.VecResult:
     r0 = parts[0]
     cat = lambda attr: np.concatenate([getattr(p, attr) for p in parts])  # noqa: E731
+    if any(p.basis != r0.basis for p in parts):
+        raise ConfigError('basis', 'the cases of one matrix must share the basis functions')
     res = vecsim.VecResult(sum((p.names for p in parts), []), cat('rms_deg'), cat('max_deg'), cat('rms_true_deg'),
-                           cat('beta'), cat('inertia_ratio'), cat('finite'), r0.period, max(p.steps for p in parts))
+                           cat('beta'), cat('inertia_ratio'), cat('finite'), r0.period, max(p.steps for p in parts),
+                           r0.basis)
     res.extra['excitation'] = np.concatenate([p.extra['excitation'] for p in parts])
     return res
 
@@ -170,7 +173,7 @@ def run_cases(cases: Sequence[vecsim.CaseSpec], cycles: float, processes: int = 
     if processes == 1:
         return _worker((list(cases), cycles, integration_rate_hz, [seed + i for i in range(n)]))
     from wdm_core import vec_kernel
-    vec_kernel.warm_up()      # compile once here; the forked workers inherit it
+    vec_kernel.warm_up(cases[0].controller.config.basis)      # compile once here; the forked workers inherit it
     idx = [list(range(w, n, processes)) for w in range(processes)]
     jobs = [([cases[i] for i in ids], cycles, integration_rate_hz, [seed + i for i in ids]) for ids in idx]
     ctx = multiprocessing.get_context('fork')
@@ -210,7 +213,8 @@ def case_metrics(res: vecsim.VecResult, i: int) -> dict[str, Any]:
     return {'name': res.names[i], 'steady_rms_deg': steady, 'steady_rms_true_deg': float(np.mean(tail)),
             'time_to_steady_s': t_ss, 'best_cycle_rms_deg': best, 'max_error_deg': max_e,
             'beta_drift_Nm': beta_drift, 'inertia_ratio_drift': ratio_drift,
-            'final_beta': [float(b) for b in res.beta[i, -1]], 'final_inertia_ratio': float(res.inertia_ratio[i, -1]),
+            'basis': list(res.basis), 'final_beta': [float(b) for b in res.beta[i, -1]],
+            'final_inertia_ratio': float(res.inertia_ratio[i, -1]),
             'pe_rms_Nm': float(res.extra['excitation'][i, 0]), 'cov_trace': float(res.extra['excitation'][i, 1]),
             'cov_min_eig': float(res.extra['excitation'][i, 2]),
             'diverged': bool(reasons), 'why': ', '.join(reasons), 'transient': max_e > DIVERGED_MAX_DEG,

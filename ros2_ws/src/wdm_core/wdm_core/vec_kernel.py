@@ -7,18 +7,26 @@ trajectory.Trajectory.evaluate, control.control_law and the update laws (control
 adaptation.PredictionErrorLaw.step).  Without numba the same code runs as plain Python (about as fast as
 batch.run); the test test_core_robustness.py checks it against batch.run for each law.
 Parameters arrive packed in float arrays (index names below); units SI (rad, rad/s, N m, kg m^2, s).
+The basis functions (wdm_core.basis, the table the controller uses) arrive as a tuple of compiled functions
+(:func:`compiled_basis`, numba first-class functions, called through their addresses: one compiled kernel
+serves every basis of the same length); the per-case row ends with one initial beta and one gain weight
+per basis function (indices NC + i and NC + m + i, m functions).
 """
 from __future__ import annotations
 
 import math
+import warnings
+from typing import Any, Sequence
 
 import numpy as np
 
 try:   # optional accelerator; the kernel is plain Python either way
-    from numba import njit
+    from numba import njit, types as nb_types
+    from numba.core.errors import NumbaExperimentalFeatureWarning
     HAVE_NUMBA = True
 except ImportError:   # pragma: no cover - exercised where numba is absent
     HAVE_NUMBA = False
+    NumbaExperimentalFeatureWarning = Warning
 
     def njit(*args, **kwargs):
         if args and callable(args[0]):
@@ -28,8 +36,9 @@ except ImportError:   # pragma: no cover - exercised where numba is absent
 # per-case parameter indices (array C of shape (n, NC))
 (PSI, GAMMA, MGC, ARM, QS, U, LS, DS, D2, D1, D0, OFFSET, J, M_ON, M_X, M_QA, M_INC, M_KP, M_KV, M_DAMP, M_MGD,
  M_CG, TAU, RATE, S_LO, S_HI, THETA0, PHI0, TURB_RMS, TURB_BW, JITTER,
- KP, KD, KE, G1, G2, DEADBAND, W0, W1, W2, W3, PHI_MIN, PHI_MAX, ADAPT, SKIP_SAT, J_NOM, B0, B1, B2, B3, RATIO0,
- LAW, COMP, C_TAU, C_RATE, T_TH0, T_A1, T_F1, T_A2, T_F2, SEED, NC) = range(62)
+ KP, KD, KE, G1, G2, DEADBAND, PHI_MIN, PHI_MAX, ADAPT, SKIP_SAT, J_NOM, RATIO0,
+ LAW, COMP, C_TAU, C_RATE, T_TH0, T_A1, T_F1, T_A2, T_F2, SEED, NC) = range(54)
+# then, per basis function i of m: the initial beta_i at NC + i, the gain weight w_i at NC + m + i
 # common scalars (array K)
 (K_STEP, K_EST_F, K_EST_T, K_TPER, K_HOLD, K_BLEND, K_PSI, K_GAMMA, K_ARM, K_LA, K_QS, K_U, K_DS, K_D2, K_D1, K_D0,
  K_MGC, K_CS, K_RATE, K_DUR, K_CTL_T, K_LAM, K_NOISE, K_FORGET, K_TRMAX, K_P0, K_RMS_A, NK) = range(28)
@@ -116,10 +125,10 @@ def _true_split(c, th, om):
 
 
 @njit(cache=True)
-def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, ratio_out, excit, trace):
-    """Run one case; per-cycle sums into rms / rms_true (sums of squares), mxe (max |e|), estimates at the
-    cycle ends into beta_out (cycles, 4) and ratio_out; excit = [eps RMS, tr P, 1/tr(P^-1) proxy unused].
-    Returns (steps, finite)."""
+def run_case(funcs, c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, ratio_out, excit, trace):
+    """Run one case with the basis ``funcs`` (m compiled functions, :func:`compiled_basis`); per-cycle sums into
+    rms / rms_true (sums of squares), mxe (max |e|), estimates at the cycle ends into beta_out (cycles, m) and
+    ratio_out; excit = [eps RMS, tr P, 1/tr(P^-1) proxy unused].  Returns (steps, finite)."""
     np.random.seed(int(c[SEED]))
     n_cyc = rms.shape[0]
     # plant state
@@ -129,21 +138,29 @@ def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, r
     hist = np.zeros(5)
     started = False
     td, tdd = 0.0, 0.0
-    beta = np.array([c[B0], c[B1], c[B2], c[B3]])
+    nb = len(funcs)          # basis functions
+    npar = nb + 1            # prediction-error parameters: beta, Lambda
+    nch = nb + 3             # its filter channels: xi, known, F_1..F_m, theta
+    beta = np.empty(nb)
+    for i in range(nb):
+        beta[i] = c[NC + i]
     ratio = c[RATIO0]
     law = c[LAW]
     # prediction-error law state
-    p = np.array([c[B0], c[B1], c[B2], c[B3], c[RATIO0]])
-    for i in range(5):
+    p = np.empty(npar)
+    for i in range(nb):
+        p[i] = c[NC + i]
+    p[nb] = c[RATIO0]
+    for i in range(npar):
         p[i] = min(max(p[i], lower[i]), upper[i])
     if law == LAW_PE:
-        for i in range(4):
+        for i in range(nb):
             beta[i] = p[i]
-        ratio = p[4]
-    cov = np.eye(5) * k[K_P0]
-    xs = np.zeros((7, 2))
-    u_prev = np.zeros(7)
-    u = np.zeros(7)
+        ratio = p[nb]
+    cov = np.eye(npar) * k[K_P0]
+    xs = np.zeros((nch, 2))
+    u_prev = np.zeros(nch)
+    u = np.zeros(nch)
     pe_started = False
     eps_ms = 0.0
     # servo model (compensation)
@@ -151,7 +168,7 @@ def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, r
     phi_model = 0.0
     model_set = False
     cnt = np.zeros(n_cyc)
-    f = np.zeros(4)
+    f = np.zeros(nb)
     t_plant = 0.0
     step = 0
     finite = True
@@ -211,13 +228,10 @@ def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, r
         inertia = ratio * c[J_NOM]
         m_a1k, m_a2 = _known_split(k, theta, td)
         m_gk = k[K_MGC] * math.cos(theta + k[K_GAMMA])
-        cth = math.cos(theta)
-        f[0] = math.cos(theta + k[K_PSI])
-        f[1] = -theta * cth
-        f[2] = -(td / k[K_U]) * cth
-        f[3] = theta * abs(theta) * cth
+        for i in range(nb):   # basis.evaluate
+            f[i] = funcs[i](theta, td, k[K_PSI], k[K_U])
         bf = 0.0
-        for i in range(4):
+        for i in range(nb):
             bf = bf + beta[i] * f[i]
         v = thd_dd + c[KD] * e_dot + c[KP] * e
         if law == LAW_ORACLE:   # invert the true moment: M(theta, theta_dot, phi) = J v (Newton from the split)
@@ -262,27 +276,25 @@ def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, r
             if c[ADAPT] != 0.0 and not in_db and not (saturated and c[SKIP_SAT] != 0.0):
                 e1a = e1 * deg
                 sign_t = 1.0 * k[K_CTL_T]
-                beta[0] = beta[0] - sign_t * c[G1] * c[W0] * f[0] * e1a
-                beta[1] = beta[1] - sign_t * c[G1] * c[W1] * f[1] * e1a
-                beta[2] = beta[2] - sign_t * c[G1] * c[W2] * f[2] * e1a
-                beta[3] = beta[3] - sign_t * c[G1] * c[W3] * f[3] * e1a
+                for i in range(nb):
+                    beta[i] = beta[i] - sign_t * c[G1] * c[NC + nb + i] * f[i] * e1a
                 ratio += sign_t * c[G2] * tdd * e1a / inertia
                 if ratio < 1e-3:
                     ratio = 1e-3
         elif law == LAW_PE:
             u[0] = applied * m_a2
             u[1] = m_a1k + m_gk
-            for i in range(4):
+            for i in range(nb):
                 u[2 + i] = f[i]
-            u[6] = theta
+            u[nch - 1] = theta
             if not pe_started:
-                for ch in range(7):
+                for ch in range(nch):
                     xs[ch, 0] = u[ch] / (lam * lam)
                     xs[ch, 1] = 0.0
                     u_prev[ch] = u[ch]
                 pe_started = True
             else:
-                for ch in range(7):
+                for ch in range(nch):
                     x0, x1 = xs[ch, 0], xs[ch, 1]
                     n0 = x0 * ad[0, 0] + x1 * ad[0, 1]
                     n1 = x0 * ad[1, 0] + x1 * ad[1, 1]
@@ -295,35 +307,35 @@ def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, r
                     xs[ch, 0], xs[ch, 1] = n0, n1
                     u_prev[ch] = u[ch]
                 y_f = l2 * (xs[0, 0] + xs[1, 0])
-                phi_r = np.empty(5)
-                for i in range(4):
+                phi_r = np.empty(npar)
+                for i in range(nb):
                     phi_r[i] = -(l2 * xs[2 + i, 0])
-                phi_r[4] = c[J_NOM] * (l2 * (theta - 2.0 * lam * xs[6, 1] - l2 * xs[6, 0]))
+                phi_r[nb] = c[J_NOM] * (l2 * (theta - 2.0 * lam * xs[nch - 1, 1] - l2 * xs[nch - 1, 0]))
                 tr = 0.0
-                for i in range(5):
+                for i in range(npar):
                     tr += cov[i, i]
                 mu = 1.0 - k[K_CTL_T] * k[K_FORGET] * min(max(1.0 - tr / k[K_TRMAX], 0.0), 1.0)
                 pphi = cov @ phi_r
                 den = k[K_NOISE] + np.dot(phi_r, pphi)
                 eps = y_f - np.dot(phi_r, p)
                 if c[ADAPT] != 0.0:
-                    for i in range(5):
+                    for i in range(npar):
                         p[i] = min(max(p[i] + pphi[i] / den * eps, lower[i]), upper[i])
-                    for i in range(5):
-                        for j2 in range(5):
+                    for i in range(npar):
+                        for j2 in range(npar):
                             cov[i, j2] = cov[i, j2] - pphi[i] / den * pphi[j2]
-                    for i in range(5):
-                        for j2 in range(i + 1, 5):
+                    for i in range(npar):
+                        for j2 in range(i + 1, npar):
                             sym = 0.5 * (cov[i, j2] + cov[j2, i])
                             cov[i, j2] = sym
                             cov[j2, i] = sym
-                    for i in range(5):
-                        for j2 in range(5):
+                    for i in range(npar):
+                        for j2 in range(npar):
                             cov[i, j2] = cov[i, j2] / mu
                 eps_ms = eps_ms + k[K_RMS_A] * (eps * eps - eps_ms)
-            for i in range(4):
+            for i in range(nb):
                 beta[i] = p[i]
-            ratio = p[4]
+            ratio = p[nb]
         # -- statistics (batch._accumulate)
         if step < trace.shape[0]:
             trace[step, 0] = theta
@@ -333,7 +345,7 @@ def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, r
         rms_true[cy] += (thd - th) ** 2
         mxe[cy] = max(mxe[cy], abs(e))
         cnt[cy] += 1.0
-        for i in range(4):
+        for i in range(nb):
             beta_out[cy, i] = beta[i]
         ratio_out[cy] = ratio
         # -- plant (plant.Plant.advance)
@@ -378,7 +390,7 @@ def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, r
             rms_true[cy] = math.nan
             mxe[cy] = math.nan
     tr = 0.0
-    for i in range(5):
+    for i in range(npar):
         tr += cov[i, i]
     excit[0] = math.sqrt(eps_ms)
     excit[1] = tr
@@ -387,19 +399,50 @@ def run_case(c, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, r
 
 
 @njit(cache=True)
-def run_cases(cs, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, ratio_out, excit, steps, finite,
-              traces):
+def _run_cases(funcs, cs, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out, ratio_out, excit, steps,
+              finite, traces):
     """run_case for every row of cs (outputs indexed by case first; traces (n, steps, 2) or (n, 0, 2))."""
     for i in range(cs.shape[0]):
-        st, ok = run_case(cs[i], k, ad, bd, g0, g1, lower, upper, rms[i], rms_true[i], mxe[i], beta_out[i],
+        st, ok = run_case(funcs, cs[i], k, ad, bd, g0, g1, lower, upper, rms[i], rms_true[i], mxe[i], beta_out[i],
                           ratio_out[i], excit[i], traces[i])
         steps[i] = st
         finite[i] = ok
 
 
-def warm_up() -> None:
-    """Compile the kernel (numba) in this process before worker processes fork from it (a no-op without numba)."""
+def run_cases(*args: Any) -> None:
+    """run_case for every row of cs: (funcs, cs, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out,
+    ratio_out, excit, steps, finite, traces), outputs indexed by case first."""
+    with warnings.catch_warnings():   # numba calls the basis functions as first-class functions ("experimental")
+        warnings.simplefilter('ignore', NumbaExperimentalFeatureWarning)
+        _run_cases(*args)
+
+
+_COMPILED: dict[str, Any] = {}
+
+
+def compiled_basis(names: Sequence[str]) -> tuple[Any, ...]:
+    """The basis functions of wdm_core.basis named ``names``, each compiled with numba for float64 arguments
+    (the plain Python functions without numba), as the tuple run_case takes."""
+    from wdm_core import basis
+    fns = basis.functions(names)
+    if not HAVE_NUMBA:
+        return fns
+    out = []
+    for name, fn in zip(names, fns):
+        if name not in _COMPILED:
+            f8 = nb_types.float64
+            _COMPILED[name] = njit(f8(f8, f8, f8, f8), cache=True)(fn)
+        out.append(_COMPILED[name])
+    return tuple(out)
+
+
+def warm_up(names: Sequence[str] = ()) -> None:
+    """Compile the kernel (numba) for a basis of len(names) functions (default: the paper's four) in this
+    process before worker processes fork from it (a no-op without numba)."""
+    from wdm_core import basis
+    funcs = compiled_basis(names or basis.PAPER_BASIS)
+    m = len(funcs)
     z2 = np.zeros((0, 1))
-    run_cases(np.zeros((0, NC)), np.zeros(NK), np.eye(2), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(5),
-              np.zeros(5), z2, z2, z2, np.zeros((0, 1, 4)), z2, np.zeros((0, 3)), np.zeros(0, dtype=np.int64),
-              np.zeros(0, dtype=np.bool_), np.zeros((0, 0, 2)))
+    run_cases(funcs, np.zeros((0, NC + 2 * m)), np.zeros(NK), np.eye(2), np.zeros(2), np.zeros(2), np.zeros(2),
+              np.zeros(m + 1), np.zeros(m + 1), z2, z2, z2, np.zeros((0, 1, m)), z2, np.zeros((0, 3)),
+              np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.bool_), np.zeros((0, 0, 2)))

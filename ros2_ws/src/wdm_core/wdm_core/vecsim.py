@@ -67,11 +67,12 @@ class VecResult:
     rms_deg: np.ndarray          # (n, cycles)
     max_deg: np.ndarray
     rms_true_deg: np.ndarray
-    beta: np.ndarray             # (n, cycles, 4) N m
+    beta: np.ndarray             # (n, cycles, m) N m per unit of F_i, one column per basis function
     inertia_ratio: np.ndarray    # (n, cycles)
     finite: np.ndarray           # (n,) bool
     period: float                # s, maneuver period
     steps: int
+    basis: tuple[str, ...]       # the basis functions' names (wdm_core.basis), one per beta column
     theta: Optional[np.ndarray] = None   # (steps, n) encoder angle (rad), if kept
     phi: Optional[np.ndarray] = None     # (steps, n) command sent (rad), if kept
     extra: dict[str, Any] = field(default_factory=dict)
@@ -81,8 +82,9 @@ def _case_row(case: CaseSpec, seed: int) -> np.ndarray:
     """The kernel's per-case parameter row (vec_kernel index names)."""
     from wdm_core.plant import Plant
     K = vec_kernel
-    row = np.zeros(K.NC)
     pm, cfg, sv = case.plant.plant_model, case.controller.config, case.plant.servo
+    m = len(cfg.basis)
+    row = np.zeros(K.NC + 2 * m)     # then beta_initial and gain_weights, one per basis function
     p, tm = pm.p, pm.test_model
     if p.stall_enabled or p.arm_normal_cda != 0.0:
         raise ConfigError('plant_params', 'the robustness kernel models linear lift and no arm term only')
@@ -107,16 +109,17 @@ def _case_row(case: CaseSpec, seed: int) -> np.ndarray:
         K.THETA0: p0.theta, K.PHI0: p0.servo.phi, K.TURB_RMS: case.plant.realism.turbulence_rms,
         K.TURB_BW: case.plant.realism.turbulence_bandwidth_hz, K.JITTER: case.plant.realism.encoder_jitter_counts,
         K.KP: cfg.kp, K.KD: cfg.kd, K.KE: cfg.ke, K.G1: cfg.g1, K.G2: cfg.g2, K.DEADBAND: cfg.deadband,
-        K.W0: cfg.gain_weights[0], K.W1: cfg.gain_weights[1], K.W2: cfg.gain_weights[2], K.W3: cfg.gain_weights[3],
         K.PHI_MIN: cfg.phi_min, K.PHI_MAX: cfg.phi_max, K.ADAPT: float(cfg.adapt),
         K.SKIP_SAT: float(cfg.saturation_policy == 'skip'),
         K.J_NOM: cfg.j_nom if cfg.j_nom > 0.0 else load_plant_params(case.controller.known_terms).inertia,
-        K.B0: cfg.beta0[0], K.B1: cfg.beta0[1], K.B2: cfg.beta0[2], K.B3: cfg.beta0[3], K.RATIO0: cfg.inertia_ratio0,
+        K.RATIO0: cfg.inertia_ratio0,
         K.LAW: {'gradient': K.LAW_GRADIENT, 'prediction_error': K.LAW_PE, 'oracle': K.LAW_ORACLE}[case.law],
         K.COMP: float(case.servo_compensation), K.C_TAU: cfg.comp_servo_time_constant, K.C_RATE: cfg.comp_servo_rate, K.T_TH0: tp.theta0, K.T_A1: tp.a1, K.T_F1: tp.f1, K.T_A2: tp.a2,
         K.T_F2: tp.f2, K.SEED: float(seed)}
     for i, v in values.items():
         row[i] = v
+    row[K.NC:K.NC + m] = cfg.beta_initial
+    row[K.NC + m:] = cfg.gain_weights
     return row
 
 
@@ -142,9 +145,10 @@ def simulate(cases: Sequence[CaseSpec], cycles: float, integration_rate_hz: Opti
                 or (tp.period, tp.hold, tp.blend) != (tp0.period, tp0.hold, tp0.blend)
                 or c.controller.config.period != ctl0.config.period
                 or c.controller.config.cutoff_hz != ctl0.config.cutoff_hz or c.controller.config.pe != pe0
-                or c.plant.counts_per_rev != c0.plant.counts_per_rev):
-            raise ConfigError('cases', f'case {c.name!r} differs in step period, timing, known terms, estimator '
-                              'or pe_* settings')
+                or c.plant.counts_per_rev != c0.plant.counts_per_rev
+                or c.controller.config.basis != ctl0.config.basis):
+            raise ConfigError('cases', f'case {c.name!r} differs in step period, timing, known terms, estimator, '
+                              'basis or pe_* settings')
     from wdm_core.estimator import Estimator
     est = Estimator(ctl0.config.period, ctl0.config.cutoff_hz)
     known = load_plant_params(ctl0.known_terms)
@@ -166,16 +170,17 @@ def simulate(cases: Sequence[CaseSpec], cycles: float, integration_rate_hz: Opti
     rows = np.array([_case_row(c, seed + i) for i, c in enumerate(cases)])
     n_cyc = int(math.floor(duration / tp0.period + 1e-9)) + 1
     rms, rms_true, mxe = np.zeros((n, n_cyc)), np.zeros((n, n_cyc)), np.zeros((n, n_cyc))
-    beta, ratio = np.zeros((n, n_cyc, 4)), np.ones((n, n_cyc))
+    names = ctl0.config.basis
+    beta, ratio = np.zeros((n, n_cyc, len(names))), np.ones((n, n_cyc))
     excit, steps, finite = np.zeros((n, 3)), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_)
     n_steps = int(duration / c0.plant.step_period) + 2
     traces = np.zeros((n, n_steps if keep_traces else 0, 2))
-    K.run_cases(rows, kk, ad, bd, g0, g1, pe0.lower, pe0.upper, rms, rms_true, mxe, beta, ratio, excit, steps,
+    K.run_cases(K.compiled_basis(names), rows, kk, ad, bd, g0, g1, pe0.lower, pe0.upper, rms, rms_true, mxe, beta, ratio, excit, steps,
                 finite, traces)
     full = np.array([(cy + 1) * tp0.period <= duration + 1e-9 for cy in range(n_cyc)])
     keep = max(1, int(full.sum()))
     res = VecResult([c.name for c in cases], rms[:, :keep], mxe[:, :keep], rms_true[:, :keep], beta[:, :keep],
-                    ratio[:, :keep], finite, tp0.period, int(steps.max()))
+                    ratio[:, :keep], finite, tp0.period, int(steps.max()), names)
     if keep_traces:
         res.theta, res.phi = traces[:, :, 0].T, traces[:, :, 1].T
     res.extra['excitation'] = excit       # (n, 3): prediction-error RMS (N m), tr P, smallest eigenvalue of P

@@ -6,6 +6,7 @@ import re
 from pathlib import Path
 
 import pytest
+from wdm_core import basis
 
 LAYOUT = Path(__file__).resolve().parents[1] / 'foxglove' / 'wdm_layout.json'
 TOPIC_TYPES = {   # the rig's topics (README "Topics") and their message classes
@@ -48,4 +49,16 @@ def test_every_plot_path_is_a_field_of_its_topic():
         assert m.group(2) in fields, path
         if m.group(3):
             size = re.fullmatch(r'double\[(\d+)\]', fields[m.group(2)])
-            assert size and int(m.group(4)) < int(size.group(1)), path
+            if size:
+                assert int(m.group(4)) < int(size.group(1)), path
+            else:   # beta: one entry per basis function; the layout plots the default basis
+                assert fields[m.group(2)] == 'sequence<double>' and m.group(1) == '/wdm/estimates', path
+                assert int(m.group(4)) < len(basis.PAPER_BASIS), path
+
+
+def test_beta_plots_are_labelled_with_the_default_basis():
+    """The layout plots beta[i] of the default basis, labelled as the table names them (wdm_core/basis.py)."""
+    layout = json.loads(LAYOUT.read_text())
+    labels = {p['value']: p.get('label') for cfg in layout['configById'].values() for p in cfg.get('paths', [])}
+    for i, label in enumerate(basis.labels(basis.PAPER_BASIS)):
+        assert labels[f'/wdm/estimates.beta[{i}]'] == label

@@ -1,8 +1,10 @@
 # The adaptive controller's parameter estimates after a control step.
 # header.stamp: the time of the control step.
 std_msgs/Header header
-# Estimates beta_0..beta_3 of the unknown-moment basis weights, N*m.
-float64[4] beta
+# Estimates of the unknown-moment basis weights, one per basis function (named in basis_names, in order),
+# each in N*m per unit of its function (wdm_core/basis.py).  Bags recorded before basis_names existed hold
+# float64[4] beta: the paper's four (gravity, stiffness, damping, stiffness_nl); the tools read both.
+float64[] beta
 # Inertia ratio Lambda = J_bar / J_nom (dimensionless).
 float64 inertia_ratio
 # Inertia estimate J_bar = Lambda * J_nom in kg*m^2.
@@ -18,3 +20,5 @@ float64 prediction_error_rms
 float64 covariance_trace
 # Smallest eigenvalue of P (same units): the least-excited direction is the largest 1/eig.
 float64 covariance_min_eig
+# The basis functions' names (wdm_core/basis.py), one per beta entry; the estimate's label is beta_<name>.
+string[] basis_names

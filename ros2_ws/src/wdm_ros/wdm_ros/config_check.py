@@ -89,10 +89,16 @@ def unknown_parameters(node) -> List[str]:
 
 def unknown_parameter_error(node) -> Optional[str]:
     """None if every parameter set for ``node`` is declared, else a sentence naming each unknown
-    name and the closest declared one (``difflib``)."""
+    name and the closest declared one (``difflib``); a name in the node's ``renamed_parameters``
+    ({old: sentence naming the new name}) gets that sentence instead."""
     unknown = unknown_parameters(node)
     if not unknown:
         return None
+    renamed = getattr(node, 'renamed_parameters', None) or {}   # {old name: sentence naming the new one}
+    old = [n for n in unknown if n in renamed]
+    if old:
+        return (f"parameter '{old[0]}' {renamed[old[0]]} (node '{node.get_name()}', set in a params file or "
+                'with -p)')
     declared = [n for n in node.list_parameters([], 0).names if not _reserved(n)]
     parts = []
     for name in unknown:
