@@ -283,12 +283,13 @@ def test_compare_runs_without_ros(tmp_path, py):
     bag = _synthetic_run(tmp_path / 'noros', [1.0, 0.5, 0.5, 0.5])
     env = {k: v for k, v in os.environ.items()
            if not k.startswith(('AMENT', 'COLCON', 'ROS_', 'RMW', 'CMAKE', 'PYTHONPATH'))}
-    code = ('import sys; sys.path.insert(0, %r); from wdm_bags import compare; '
+    # wdm_bags and the pure-Python wdm_core (the basis table), nothing of ROS
+    code = ('import sys; sys.path[:0] = [%r, %r]; from wdm_bags import compare; '
             'rc = compare.main([%r, "--out", %r, "--no-progress"]); '
             'bad = [m for m in sys.modules '
             'if m.split(".")[0] in ("rclpy", "wdm_msgs", "rosidl_runtime_py")]; '
             'print("ros modules:", bad); sys.exit(rc or (3 if bad else 0))'
-            % (str(PKG_SRC), str(bag), str(tmp_path / 'out')))
+            % (str(PKG_SRC), str(PKG_SRC.parent / 'wdm_core'), str(bag), str(tmp_path / 'out')))
     proc = subprocess.run([py, '-c', code], env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert 'ros modules: []' in proc.stdout

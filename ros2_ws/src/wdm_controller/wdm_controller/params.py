@@ -2,7 +2,6 @@
 from wdm_core.adaptation import PARAM_DOCS as ADAPTATION_DOCS
 from wdm_core.servo_comp import PARAM_DOCS as SERVO_COMP_DOCS
 from rclpy.parameter import Parameter
-from wdm_core.basis import BASIS_FUNCTIONS
 from wdm_core.control import BETA_LIMIT, INERTIA_RATIO_RANGE, PARAM_DEFAULTS as D
 from wdm_ros.params import ParamSpec
 
@@ -45,8 +44,8 @@ SPECS = [
     ParamSpec('phi_max_deg', D['phi_max_deg'], 'Upper servo travel limit for the command, deg', -90.0, 90.0),
     ParamSpec('adapt', D['adapt'], 'Adaptation enabled at start (service ~/set_adaptation toggles it)',
               read_only=False),
-    ParamSpec('basis', D['basis'], 'Basis functions F of the unknown moment beta . F, by name from the table in '
-              f'wdm_core/basis.py ({", ".join(BASIS_FUNCTIONS)}); default the paper\'s four'),
+    ParamSpec('basis', D['basis'], 'Basis functions F of the unknown moment beta . F, by name from the table '
+              "BASIS_FUNCTIONS in wdm_core/basis.py; default the paper's four"),
     ParamSpec('beta_initial', _PER_BASIS, 'Initial beta estimates (cold start), one per basis function, in N*m '
               f'per unit of F_i, within +-{BETA_LIMIT:g}; unset = 0 each (was beta0)'),
     ParamSpec('gain_weights', _PER_BASIS, 'Multipliers of g1, one per basis function (> 0); unset = 1 each'),
