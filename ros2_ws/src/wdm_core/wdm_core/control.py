@@ -34,6 +34,7 @@ from dataclasses import dataclass, replace
 from typing import Any, Optional, Sequence
 
 import numpy as np
+
 from wdm_core import adaptation, basis, model, servo_comp
 from wdm_core.basis import PAPER_BASIS
 from wdm_core.errors import ConfigError
@@ -81,7 +82,8 @@ def spr_report(kp: float, kd: float, ke: float) -> SprReport:
     for name, value in values.items():
         if not math.isfinite(value) or value <= 0.0:
             return SprReport(kp, kd, ke, False, False, math.nan,
-                             f'{name} = {value!r} must be > 0 (s^2 + kd s + kp Hurwitz, zero -ke in the left half plane)')
+                             f'{name} = {value!r} must be > 0 '
+                             '(s^2 + kd s + kp Hurwitz, zero -ke in the left half plane)')
     margin = kd - ke
     if margin < 0.0:
         return SprReport(kp, kd, ke, False, False, margin,
@@ -231,7 +233,7 @@ class StepResult:
 
 
 def control_law(theta: float, theta_dot: float, theta_d: float, theta_d_dot: float, theta_d_ddot: float,
-                beta: tuple[float, ...], inertia: float, kp: float, kd: float, known: PlantParams,
+                beta: Sequence[float], inertia: float, kp: float, kd: float, known: PlantParams,
                 pd_form: str = 'inertia_scaled',
                 fns: Sequence[basis.BasisFn] = basis.functions(basis.PAPER_BASIS),
                 ) -> tuple[float, float, tuple[float, ...]]:
@@ -278,7 +280,10 @@ class AdaptiveController:
             self.servo_model = servo_comp.ServoModel([config.comp_servo_time_constant], [config.comp_servo_rate],
                                                      [config.phi_min], [config.phi_max], config.period)
         self._last_t = math.nan
+        self.start_note = ''   # how the estimates started (ControllerSettings.make_controller)
         if config.adaptation_law == 'prediction_error':
+            if config.pe is None:
+                raise ConfigError('adaptation_law', "'prediction_error' needs its pe_* settings (ControllerConfig.pe)")
             self.law = adaptation.PredictionErrorLaw(config.pe, [self.beta], [self.inertia_ratio], self.j_nom)
             self._sync_from_law()
 
@@ -295,6 +300,7 @@ class AdaptiveController:
             self._sync_from_law()
 
     def _sync_from_law(self) -> None:
+        assert self.law is not None   # called only with a law from wdm_core.adaptation
         self.beta = [float(b) for b in self.law.beta[0]]
         self.inertia_ratio = float(self.law.inertia_ratio[0])
 
@@ -306,7 +312,10 @@ class AdaptiveController:
                 'inertia': float(self.inertia_ratio * self.j_nom), 'j_nom': float(self.j_nom)}
 
     def excitation(self) -> dict[str, float]:
-        """The prediction-error law's prediction_error_rms (N*m), covariance_trace, covariance_min_eig (NaN otherwise)."""
+        """The prediction-error law's prediction_error_rms (N*m), covariance_trace, covariance_min_eig.
+
+        NaN for each when the law is not prediction_error.
+        """
         if self.law is None:
             return {'prediction_error_rms': math.nan, 'covariance_trace': math.nan, 'covariance_min_eig': math.nan}
         rms, trace, min_eig = (float(x[0]) for x in self.law.excitation())
@@ -377,6 +386,7 @@ class AdaptiveController:
     def _law_step(self, t: float, theta: float, theta_dot: float, xi_applied: float,
                   f: tuple[float, ...]) -> bool:
         """Step of a law from wdm_core.adaptation (xi_applied: M_a2 times the clipped phi, N*m); True if it updated."""
+        assert self.law is not None   # called only with a law from wdm_core.adaptation
         if not (t - self._last_t <= 1.5 * self.config.period):
             self.law.restart_filter()     # first step, or a gap in the samples: no stale filter history
         self._last_t = t
@@ -413,7 +423,8 @@ def check_estimates(config: ControllerConfig, beta: list[float], ratio: float, s
         raise ConfigError(source, f'beta must be {n} finite numbers (one per basis function) within '
                           f'+-{BETA_LIMIT:g} N*m (the range of beta_initial), got {beta}')
     if not (math.isfinite(ratio) and lo <= ratio <= hi):
-        raise ConfigError(source, f'inertia_ratio must be in [{lo:g}, {hi:g}] (the range of inertia_ratio0), got {ratio}')
+        raise ConfigError(source,
+                          f'inertia_ratio must be in [{lo:g}, {hi:g}] (the range of inertia_ratio0), got {ratio}')
     if config.projection and (any(abs(b) > config.beta_bound for b in beta)
                               or not config.inertia_ratio_min <= ratio <= config.inertia_ratio_max):
         raise ConfigError(source, f'with projection on, |beta_i| <= beta_bound ({config.beta_bound:g} N*m) and '
@@ -487,7 +498,7 @@ class ControllerSettings:
     stale_periods: float      # periods after which a sample counts as stale
     estimates_file_required: bool = False   # missing/unreadable estimates_file refuses start-up
 
-    def make_controller(self) -> 'AdaptiveController':
+    def make_controller(self) -> AdaptiveController:
         """A fresh AdaptiveController (known terms loaded, trajectory preset built, warm start applied)."""
         from wdm_core.params import load_plant_params
         try:

@@ -20,7 +20,6 @@ from typing import Any, Optional, Sequence
 from wdm_core import batch
 from wdm_core.control import save_estimates_yaml
 from wdm_core.errors import ConfigError
-
 from wdm_experiments import robustness
 from wdm_experiments.catalog import EXPERIMENTS, experiment_files, find_config
 
@@ -56,7 +55,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument('--duration', type=float, default=None, help='seconds to run (instead of --cycles)')
     ap.add_argument('--set', action='append', default=[], help='controller parameter override key=value')
     ap.add_argument('--plant-set', action='append', default=[], help='plant parameter override key=value')
-    ap.add_argument('--sweep', action='append', default=[], help='controller key=v1,v2,... or key=v1;v2 for list values (grid over all)')
+    ap.add_argument('--sweep', action='append', default=[],
+                    help='controller key=v1,v2,... or key=v1;v2 for list values (grid over all)')
     ap.add_argument('--warm', help='estimates YAML to start from (sets estimates_file)')
     ap.add_argument('--out', help='directory for steps.csv, summary.json, estimates.yaml')
     ap.add_argument('--summarize', metavar='DIR', help='only summarize a recorded run (state_recorder CSVs)')
