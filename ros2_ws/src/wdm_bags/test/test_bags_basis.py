@@ -3,7 +3,6 @@ before (float64[4] beta): compare, the users' readers (rosbags AnyReader, mcap_r
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from wdm_bags import bagfile as bf
@@ -61,6 +60,7 @@ def test_compare_and_the_users_readers_read_old_and_new_estimates(tmp_path, lega
 def test_upgrader_converts_an_old_message_to_the_installed_definition(tmp_path):
     pytest.importorskip('rclpy')
     from rclpy.serialization import deserialize_message
+
     from wdm_msgs.msg import ParameterEstimates
     bag = _write(tmp_path / 'old', legacy=True)
     reader = bf.BagReader(bag)
@@ -74,5 +74,6 @@ def test_upgrader_converts_an_old_message_to_the_installed_definition(tmp_path):
     new = bf.BagReader(_write(tmp_path / 'new', legacy=False))
     assert upgrader(new.topics['/wdm/estimates'], ParameterEstimates) is None
     # damaged bytes raise (play stops with the error; nothing is published half-converted)
-    with pytest.raises(Exception):
+    from rosbags.serde import SerdeError
+    with pytest.raises(SerdeError):
         convert(item.data[:12])

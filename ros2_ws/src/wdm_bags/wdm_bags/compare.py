@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 import numpy as np
+
 from wdm_core import basis
 
 from .analysis import RunMetrics, run_metrics

@@ -12,9 +12,9 @@ from typing import Dict, Optional, Sequence
 
 import numpy as np
 
-from . import bagfile as bf
 from wdm_core import basis
 
+from . import bagfile as bf
 from .decode import serializer_for
 
 RIG_QOS = bf.make_qos(1, 50, 1, 2)

@@ -13,15 +13,16 @@ The only such change so far: ParameterEstimates' ``float64[4] beta`` became ``fl
 from typing import Any, Callable, Dict, Optional
 
 import numpy as np
+
 from wdm_core import basis
 
 from .bagfile import TopicInfo, message_definition, normalize_type, type_hash_from_share
 from .decode import typestore_for
 
-
 #: Definitions of wdm_msgs types as earlier versions recorded them (the type's own text; its dependencies are
 #: unchanged), for tests and for writing bags as they were: ParameterEstimates before basis_names.
-LEGACY_MSG: Dict[str, str] = {'wdm_msgs/msg/ParameterEstimates': """# The adaptive controller's parameter estimates after a control step.
+LEGACY_MSG: Dict[str, str] = {'wdm_msgs/msg/ParameterEstimates': """\
+# The adaptive controller's parameter estimates after a control step.
 # header.stamp: the time of the control step.
 std_msgs/Header header
 # Estimates beta_0..beta_3 of the unknown-moment basis weights, N*m.

@@ -1,5 +1,6 @@
 """Parameter declarations of the adaptive_controller node (defaults from wdm_core.control.PARAM_DEFAULTS)."""
 from rclpy.parameter import Parameter
+
 from wdm_core.adaptation import PARAM_DOCS as ADAPTATION_DOCS
 from wdm_core.control import BETA_LIMIT, INERTIA_RATIO_RANGE
 from wdm_core.control import PARAM_DEFAULTS as D

@@ -30,10 +30,12 @@ def test_per_basis_parameters_follow_the_chosen_basis():
     assert cfg.basis == basis.PAPER_BASIS and len(cfg.beta_initial) == 4
     assert cfg.pe == adaptation.settings_from_params({}, cfg.period)
     # a set value is kept, and must have one entry per function
-    assert settings_from_params({'basis': three, 'beta_initial': [1.0, 2.0, 3.0]}).config.beta_initial == (1.0, 2.0, 3.0)
+    set_value = settings_from_params({'basis': three, 'beta_initial': [1.0, 2.0, 3.0]}).config.beta_initial
+    assert set_value == (1.0, 2.0, 3.0)
     with pytest.raises(ConfigError) as info:
         settings_from_params({'basis': three, 'beta_initial': [0.0] * 4})
-    assert info.value.param == 'beta_initial' and '3 (one per basis function: gravity, damping, stiffness)' in str(info.value)
+    assert info.value.param == 'beta_initial'
+    assert '3 (one per basis function: gravity, damping, stiffness)' in str(info.value)
 
 
 def test_old_name_beta0_is_refused_naming_the_new_one():

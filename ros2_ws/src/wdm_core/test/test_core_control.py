@@ -6,8 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from wdm_core import model
-from wdm_core import basis
+from wdm_core import basis, model
 from wdm_core.control import (
     AdaptiveController,
     ControllerConfig,

@@ -280,7 +280,8 @@ class PredictionErrorLaw:
         self.started = False
 
     def reset(self, beta: ArrayLike, ratio: ArrayLike) -> None:
-        """Estimates to (beta (n, m) N m per unit of F_i, Lambda (n,)), covariance to P0 (the filter keeps its states)."""
+        """Estimates to (beta (n, m) N m per unit of F_i, Lambda (n,)), covariance to P0 (the filter keeps its
+        states)."""
         p = np.column_stack([np.atleast_2d(beta), np.asarray(ratio, dtype=float)])
         if p.shape[1] != self.n_par:
             raise ConfigError('beta_initial', f'needs {self.n_beta} values (one per basis function), got '

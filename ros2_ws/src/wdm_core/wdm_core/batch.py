@@ -294,7 +294,8 @@ def _beta_columns(header: Sequence[str], path: str) -> tuple[list[str], tuple[st
 
 def format_markdown(name: str, result: BatchResult) -> str:
     """Markdown table rows: cycle, RMS and max error (deg), estimates at the cycle's end; then steady state."""
-    lines = [f'**{name}**', '', f'| cycle | end (s) | RMS (deg) | max (deg) | {", ".join(basis.labels(result.basis))} | Lambda |',
+    betas = ', '.join(basis.labels(result.basis))
+    lines = [f'**{name}**', '', f'| cycle | end (s) | RMS (deg) | max (deg) | {betas} | Lambda |',
              '|---:|---:|---:|---:|---|---:|']
     for c in result.cycles:
         if c.rms_deg != c.rms_deg:

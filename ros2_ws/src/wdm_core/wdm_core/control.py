@@ -179,7 +179,8 @@ class ControllerConfig:
         if self.pe is not None:
             for name in ('beta_min', 'beta_max'):
                 if len(getattr(self.pe, name)) != len(names):
-                    raise ConfigError('pe_' + name, f'must be {per} numbers (N*m), got {list(getattr(self.pe, name))!r}')
+                    raise ConfigError('pe_' + name,
+                                      f'must be {per} numbers (N*m), got {list(getattr(self.pe, name))!r}')
         if self.inertia_ratio0 <= 0.0:
             raise ConfigError('inertia_ratio0', f'must be > 0, got {self.inertia_ratio0}')
         if not 0.0 < self.inertia_ratio_min < self.inertia_ratio_max:

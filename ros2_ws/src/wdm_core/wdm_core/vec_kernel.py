@@ -20,13 +20,21 @@ from typing import Any, Sequence
 
 import numpy as np
 
+
+class _NoWarning(Warning):
+    """Stand-in for numba's NumbaExperimentalFeatureWarning where numba is absent (never raised)."""
+
+
+#: numba's warning that first-class function types (the basis functions' calls) are experimental
+FCF_WARNING: type[Warning] = _NoWarning
 try:   # optional accelerator; the kernel is plain Python either way
-    from numba import njit, types as nb_types
+    from numba import njit
+    from numba import types as nb_types
     from numba.core.errors import NumbaExperimentalFeatureWarning
+    FCF_WARNING = NumbaExperimentalFeatureWarning
     HAVE_NUMBA = True
 except ImportError:   # pragma: no cover - exercised where numba is absent
     HAVE_NUMBA = False
-    NumbaExperimentalFeatureWarning = Warning
 
     def _plain(*args: Any, **kwargs: Any) -> Any:
         """numba.njit's stand-in: the decorated function unchanged."""
@@ -425,7 +433,7 @@ def run_cases(*args: Any) -> None:
     """run_case for every row of cs: (funcs, cs, k, ad, bd, g0, g1, lower, upper, rms, rms_true, mxe, beta_out,
     ratio_out, excit, steps, finite, traces), outputs indexed by case first."""
     with warnings.catch_warnings():   # numba calls the basis functions as first-class functions ("experimental")
-        warnings.simplefilter('ignore', NumbaExperimentalFeatureWarning)
+        warnings.simplefilter('ignore', FCF_WARNING)
         _run_cases(*args)
 
 

@@ -179,8 +179,8 @@ def simulate(cases: Sequence[CaseSpec], cycles: float, integration_rate_hz: Opti
     excit, steps, finite = np.zeros((n, 3)), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_)
     n_steps = int(duration / c0.plant.step_period) + 2
     traces = np.zeros((n, n_steps if keep_traces else 0, 2))
-    K.run_cases(K.compiled_basis(names), rows, kk, ad, bd, g0, g1, pe0.lower, pe0.upper, rms, rms_true, mxe, beta, ratio, excit, steps,
-                finite, traces)
+    K.run_cases(K.compiled_basis(names), rows, kk, ad, bd, g0, g1, pe0.lower, pe0.upper, rms, rms_true, mxe, beta,
+                ratio, excit, steps, finite, traces)
     full = np.array([(cy + 1) * tp0.period <= duration + 1e-9 for cy in range(n_cyc)])
     keep = max(1, int(full.sum()))
     res = VecResult([c.name for c in cases], rms[:, :keep], mxe[:, :keep], rms_true[:, :keep], beta[:, :keep],

@@ -6,6 +6,7 @@ import re
 from pathlib import Path
 
 import pytest
+
 from wdm_core import basis
 
 LAYOUT = Path(__file__).resolve().parents[1] / 'foxglove' / 'wdm_layout.json'
