@@ -1,17 +1,17 @@
 """`ros2 run wdm_bags play BAG`: republish a bag's messages with their recorded timing.
 
-Plays our bags and rosbag2's own (metadata versions 4..9).  Messages are published as the
-recorded serialized bytes, in log-time order, at ``t_wall = t0 + (t_log - t_start) / rate``
-(sleep, then a short busy-wait for the last ``--spin-us``).  A topic whose message type is not
-installed is reported by type name and skipped; the rest is played (exit code 1 only when
-nothing at all can be played).  A topic recorded with an older definition of its type (type hash
-differs from the installed one, e.g. ParameterEstimates before basis_names) is decoded and re-serialized
-as the installed type (wdm_bags/upgrade.py), so subscribers get messages they can read.  Subscribers
-already running when play starts get the bag from its first message: before it, the player waits (at
-most ``--match-timeout`` s, 5 by default) until its publishers have matched every compatible
-subscription discovered in the graph, no new one has appeared for ``--discovery`` s (1.5) and the last match is ``--delay``
-s (0.5) old (for the subscriber's side of the match).  A damaged bag is refused
-(exit 2, naming file, offset and time range of the damage) unless ``--skip-damaged``.
+Plays our bags and rosbag2's own (metadata versions 4..9). Messages are published as the recorded
+serialized bytes, in log-time order, at ``t_wall = t0 + (t_log - t_start) / rate`` (sleep, then a short
+busy-wait for the last ``--spin-us``). A topic whose message type is not installed is reported by type
+name and skipped; the rest is played (exit code 1 only when nothing at all can be played). A topic
+recorded with an older definition of its type (type hash differs from the installed one, e.g.
+ParameterEstimates before basis_names) is decoded and re-serialized as the installed type
+(wdm_bags/upgrade.py), so subscribers get messages they can read. Subscribers already running when play
+starts get the bag from its first message: before it, the player waits (at most ``--match-timeout`` s, 5
+by default) until its publishers have matched every compatible subscription discovered in the graph, no
+new one has appeared for ``--discovery`` s (1.5) and the last match is ``--delay`` s (0.5) old (for the
+subscriber's side of the match). A damaged bag is refused (exit 2, naming file, offset and time range of
+the damage) unless ``--skip-damaged``.
 """
 
 import argparse
