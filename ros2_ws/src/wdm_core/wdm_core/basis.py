@@ -50,6 +50,12 @@ def stiffness_nl(theta: float, theta_dot: float, psi: float, u_inf: float) -> fl
     return theta * abs(theta) * math.cos(theta)
 
 
+def damping_nl(theta: float, theta_dot: float, psi: float, u_inf: float) -> float:
+    """-(theta_dot / U) |theta_dot / U| cos(theta) (rad^2/m^2): quadratic damping (beyond the paper)."""
+    r = theta_dot / u_inf
+    return -r * abs(r) * math.cos(theta)
+
+
 @dataclass(frozen=True)
 class BasisFunction:
     """One row of the table: ``name`` (snake_case; the estimate's label is ``beta_<name>``), the function,
@@ -76,6 +82,8 @@ BASIS_FUNCTIONS: dict[str, BasisFunction] = {b.name: b for b in (
     BasisFunction('damping', damping, 'rad/m', "the paper's beta_2 term -(theta_dot/U) cos(theta): damping", 30.0),
     BasisFunction('stiffness_nl', stiffness_nl, 'rad^2',
                   "the paper's beta_3 term theta |theta| cos(theta): higher-order stiffness", 60.0),
+    BasisFunction('damping_nl', damping_nl, 'rad^2/m^2',
+                  '-(theta_dot/U) |theta_dot/U| cos(theta): quadratic damping (not in the paper)', 300.0),
 )}
 
 #: The paper's four functions, in its order (beta_0..beta_3): the default of the parameter ``basis``, and the
