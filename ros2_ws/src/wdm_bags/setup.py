@@ -25,6 +25,8 @@ setup(
             'play = wdm_bags.play:main',
             'recover = wdm_bags.recover:main',
             'compare = wdm_bags.compare:main',
+            'summary = wdm_bags.summary:main',
+            'export = wdm_bags.export:main',
             'validate_model = wdm_bags.moved:validate_model',   # moved to wdm_experiments
             'whatif = wdm_bags.whatif:main',
             'excitation = wdm_bags.moved:excitation',   # moved to wdm_experiments

@@ -142,10 +142,11 @@ def _true_split(c: np.ndarray, th: float, om: float) -> tuple[float, float]:
 def run_case(funcs: tuple[Any, ...], c: np.ndarray, k: np.ndarray, ad: np.ndarray, bd: np.ndarray,
              g0: np.ndarray, g1: np.ndarray, lower: np.ndarray, upper: np.ndarray, rms: np.ndarray,
              rms_true: np.ndarray, mxe: np.ndarray, beta_out: np.ndarray, ratio_out: np.ndarray, excit: np.ndarray,
-             trace: np.ndarray) -> tuple[int, bool]:
+             trace: np.ndarray, err: np.ndarray) -> tuple[int, bool]:
     """Run one case with the basis ``funcs`` (m compiled functions, :func:`compiled_basis`); per-cycle sums into
     rms / rms_true (sums of squares), mxe (max |e|), estimates at the cycle ends into beta_out (cycles, m) and
-    ratio_out; excit = [eps RMS, tr P, 1/tr(P^-1) proxy unused].  Returns (steps, finite)."""
+    ratio_out; excit = [eps RMS, tr P, 1/tr(P^-1) proxy unused]; err[step] = e (rad) of each step while it has
+    room (wdm_core.metrics' time to steady state).  Returns (steps, finite)."""
     np.random.seed(int(c[SEED]))
     n_cyc = rms.shape[0]
     # plant state
@@ -198,7 +199,7 @@ def run_case(funcs: tuple[Any, ...], c: np.ndarray, k: np.ndarray, ad: np.ndarra
         ang = th + c[OFFSET]
         if c[JITTER] > 0.0:
             ang = ang + c[JITTER] * k[K_CS] * np.random.standard_normal()
-        theta = math.floor(ang / k[K_CS] + 0.5) * k[K_CS]
+        theta = math.floor(ang / k[K_CS] + 0.5) * k[K_CS]     # encoder.nearest_count, inlined for numba
         ns = round(t_plant * 1e9)
         t = ns * 1e-9
         # -- estimator
@@ -358,6 +359,8 @@ def run_case(funcs: tuple[Any, ...], c: np.ndarray, k: np.ndarray, ad: np.ndarra
         if step < trace.shape[0]:
             trace[step, 0] = theta
             trace[step, 1] = phi
+        if step < err.shape[0]:
+            err[step] = e
         cy = min(cyc, n_cyc - 1)
         rms[cy] += e * e
         rms_true[cy] += (thd - th) ** 2
@@ -420,11 +423,13 @@ def run_case(funcs: tuple[Any, ...], c: np.ndarray, k: np.ndarray, ad: np.ndarra
 def _run_cases(funcs: tuple[Any, ...], cs: np.ndarray, k: np.ndarray, ad: np.ndarray, bd: np.ndarray,
                g0: np.ndarray, g1: np.ndarray, lower: np.ndarray, upper: np.ndarray, rms: np.ndarray,
                rms_true: np.ndarray, mxe: np.ndarray, beta_out: np.ndarray, ratio_out: np.ndarray,
-               excit: np.ndarray, steps: np.ndarray, finite: np.ndarray, traces: np.ndarray) -> None:
-    """run_case for every row of cs (outputs indexed by case first; traces (n, steps, 2) or (n, 0, 2))."""
+               excit: np.ndarray, steps: np.ndarray, finite: np.ndarray, traces: np.ndarray,
+               errs: np.ndarray) -> None:
+    """run_case for every row of cs (outputs indexed by case first; traces (n, steps, 2) or (n, 0, 2);
+    errs (n, steps) or (n, 0))."""
     for i in range(cs.shape[0]):
         st, ok = run_case(funcs, cs[i], k, ad, bd, g0, g1, lower, upper, rms[i], rms_true[i], mxe[i], beta_out[i],
-                          ratio_out[i], excit[i], traces[i])
+                          ratio_out[i], excit[i], traces[i], errs[i])
         steps[i] = st
         finite[i] = ok
 
@@ -465,4 +470,4 @@ def warm_up(names: Sequence[str] = ()) -> None:
     z2 = np.zeros((0, 1))
     run_cases(funcs, np.zeros((0, NC + 2 * m)), np.zeros(NK), np.eye(2), np.zeros(2), np.zeros(2), np.zeros(2),
               np.zeros(m + 1), np.zeros(m + 1), z2, z2, z2, np.zeros((0, 1, m)), z2, np.zeros((0, 3)),
-              np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.bool_), np.zeros((0, 0, 2)))
+              np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.bool_), np.zeros((0, 0, 2)), np.zeros((0, 0)))

@@ -64,15 +64,15 @@ def test_order_and_readiness_on_the_graph(tmp_path, env, cpu_load):
     """start() returns only once the node's own /wdm/ready announcement (by its pid) has arrived, so
     the next node starts after it; logs go to the run directory."""
     with Supervisor(tmp_path / 'logs', env) as sup:
-        rec = sup.start('state_recorder', 'wdm_controller', 'state_recorder',
-                        ['--ros-args', '-p', f'out_dir:={tmp_path / "csv"}'], ready=Announced(), timeout=90)
+        rec = sup.start('record', 'wdm_bags', 'record', ['-o', str(tmp_path / 'bag'), '--all'],
+                        ready=Announced(), timeout=90)
         assert sup.graph().announcement_of_pid(rec.pid) is not None
         t_ready = time.monotonic()
         second = sup.start_cmd('after', [sys.executable, '-c', 'import time; time.sleep(60)'])
         assert second.alive() and time.monotonic() >= t_ready
-        assert [p.name for p in sup.procs] == ['state_recorder', 'after']
+        assert [p.name for p in sup.procs] == ['record', 'after']
     assert rec.returncode == 0                          # SIGINT: the node's clean shutdown
-    assert (tmp_path / 'logs' / 'state_recorder.log').is_file()
+    assert (tmp_path / 'logs' / 'record.log').is_file()
 
 
 def test_a_node_that_refuses_its_configuration_is_reported_with_its_code_and_log(tmp_path, env, cpu_load):

@@ -1,11 +1,12 @@
-"""Run a device emulator (real pty / real directory tree) in a background thread (tests, demos)."""
+"""Test harness of the wdm_hw_bridge tests (test code, not shipped in the package): a device emulator (real
+pty / real directory tree) in a background thread, the emulator and node processes, their environment."""
 
 import threading
 import time
 
-from ..mapping import ServoMap
-from .faults import Faults
-from .rig import Rig, RigOptions
+from wdm_hw_bridge.emulator.faults import Faults
+from wdm_hw_bridge.emulator.rig import Rig, RigOptions
+from wdm_hw_bridge.mapping import ServoMap
 
 SERVO = ServoMap(1500.0, 636.62, 1000.0, 2000.0)
 
@@ -107,6 +108,25 @@ def start_emulator(mode, root, env, extra=(), timeout=20.0):
         time.sleep(0.05)
     with open(info_path) as fh:
         return proc, json.load(fh)
+
+
+def realtime_permitted(priority=20):
+    """True if this process may start children at SCHED_FIFO ``priority`` (root or an rtprio limit)."""
+    import os
+    import resource
+    if not hasattr(os, 'sched_setscheduler'):
+        return False
+    return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] >= priority
+
+
+def fifo(priority):
+    """A Popen ``preexec_fn`` that runs the child at SCHED_FIFO ``priority`` (1..99): the rig's real-time
+    processes ahead of the host's other work, as a rig computer runs them (ros2_control's thread_priority)."""
+    import os
+
+    def preexec():
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    return preexec
 
 
 def read_state(info):
