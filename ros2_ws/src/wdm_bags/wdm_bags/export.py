@@ -7,8 +7,8 @@ node wrote beside the bag; the bag is the one record, these are a plain-text vie
 - ``controller_state.csv``: stamp_ns, theta_d, theta_d_dot, theta_d_ddot, theta, theta_dot, theta_ddot, e,
   e_dot, e1, xi, phi_cmd, maneuver_cycle, sample_age (/wdm/controller_state);
 - ``estimates.csv``: stamp_ns, beta_<name> (one per basis function, wdm_core/basis.py, N m per unit of F_i),
-  inertia_ratio, inertia, adapting, in_deadband, then prediction_error_rms, covariance_trace, covariance_min_eig where the bag has them
-  (/wdm/estimates);
+  inertia_ratio, inertia, adapting, in_deadband, then prediction_error_rms, covariance_trace,
+  covariance_min_eig where the bag has them (/wdm/estimates);
 - ``wing_cmd.csv``: stamp_ns, phi, xi, saturated (/wdm/wing_cmd).
 
 DIR defaults to ``<run directory>/csv`` (``<bag directory>/csv`` without one).  No ROS needed.
