@@ -263,7 +263,7 @@ def test_compare_numbers_on_synthetic_bag(tmp_path, py):
             last = (c['cycle'] + 1) * CYCLE_S - math.asin(0.5 / amp) / (2 * math.pi * F_ERR)
             assert c['settling_time_s'] == pytest.approx(last - c['t_start_s'], abs=1.5 / FS)
         t_end = c['t_end_s']
-        assert c['estimates_at_end']['beta_0'] == pytest.approx(0.01 * t_end, abs=0.01 * 4 / FS)
+        assert c['estimates_at_end']['beta_gravity'] == pytest.approx(0.01 * t_end, abs=0.01 * 4 / FS)
     # wdm_core.metrics: steady RMS S = 0.1 / sqrt(2) (the last two cycles), bound B = 1.15 S + 0.05 deg; a
     # one-period window starting at fraction x of cycle 3 (0.25 deg) has RMS^2 = ((1 - x) 0.25^2 + x 0.1^2) / 2
     assert run['definitions']['period_s'] == pytest.approx(CYCLE_S, abs=1.0 / FS)   # from the cycle boundaries
@@ -285,7 +285,7 @@ def test_compare_runs_without_ros(tmp_path, py):
     bag = _synthetic_run(tmp_path / 'noros', [1.0, 0.5, 0.5, 0.5])
     env = {k: v for k, v in os.environ.items()
            if not k.startswith(('AMENT', 'COLCON', 'ROS_', 'RMW', 'CMAKE', 'PYTHONPATH'))}
-    # wdm_bags and the pure-Python core (wdm_core: the metrics), nothing of ROS
+    # wdm_bags and the pure-Python core (wdm_core: the metrics, the basis table), nothing of ROS
     code = (f'import sys; sys.path[:0] = [{str(PKG_SRC)!r}, {str(PKG_SRC.parent / "wdm_core")!r}]; '
             f'from wdm_bags import compare; '
             f'rc = compare.main([{str(bag)!r}, "--out", {str(tmp_path / "out")!r}, "--no-progress"]); '

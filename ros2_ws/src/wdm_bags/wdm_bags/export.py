@@ -6,9 +6,9 @@ node wrote beside the bag; the bag is the one record, these are a plain-text vie
 
 - ``controller_state.csv``: stamp_ns, theta_d, theta_d_dot, theta_d_ddot, theta, theta_dot, theta_ddot, e,
   e_dot, e1, xi, phi_cmd, maneuver_cycle, sample_age (/wdm/controller_state);
-- ``estimates.csv``: stamp_ns, beta0..beta<n-1> (one per basis function, N m), inertia_ratio, inertia, adapting,
-  in_deadband, then prediction_error_rms, covariance_trace, covariance_min_eig where the bag has them
-  (/wdm/estimates);
+- ``estimates.csv``: stamp_ns, beta_<name> (one per basis function, wdm_core/basis.py, N m per unit of F_i),
+  inertia_ratio, inertia, adapting, in_deadband, then prediction_error_rms, covariance_trace,
+  covariance_min_eig where the bag has them (/wdm/estimates);
 - ``wing_cmd.csv``: stamp_ns, phi, xi, saturated (/wdm/wing_cmd).
 
 DIR defaults to ``<run directory>/csv`` (``<bag directory>/csv`` without one).  No ROS needed.
@@ -20,6 +20,8 @@ import csv
 import sys
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+from wdm_core import basis
 
 from . import runpath
 from .bagfile import BagReader, McapError
@@ -68,7 +70,9 @@ def read_tables(bag: Path, skip_damaged: bool = False) -> Dict[str, Table]:
         elif msgtype == ESTIMATES_TYPE:
             extra = [f for f in EST_EXTRA if hasattr(m, f)]
             if est_header is None:
-                est_header = (['stamp_ns'] + [f'beta{i}' for i in range(len(m.beta))] + list(EST_TAIL) + extra)
+                # beta_<name>, one per basis function (wdm_core.basis; a bag from before basis_names: the paper's four)
+                names_ = basis.names_of_recording(list(getattr(m, 'basis_names', [])), len(m.beta))
+                est_header = ['stamp_ns', *basis.labels(names_), *EST_TAIL, *extra]
             rows[msgtype].append((ns, [ns] + [float(b) for b in m.beta] + [_value(getattr(m, f)) for f in EST_TAIL]
                                   + [getattr(m, f) for f in extra]))
         else:

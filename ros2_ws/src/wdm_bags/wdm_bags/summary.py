@@ -33,7 +33,7 @@ def summarize(bag: Path, skip_damaged: bool = False, period: Optional[float] = N
     i_e, i_c = head.index('e'), head.index('maneuver_cycle')
     state = [(int(r[0]), float(r[i_e]), int(r[i_c])) for r in rows]
     est_head, est = tables.get('estimates', ([], []))
-    betas = [i for i, h in enumerate(est_head) if h.startswith('beta')]
+    betas = [i for i, h in enumerate(est_head) if h.startswith('beta_')]   # beta_<name> (wdm_core.basis)
     i_lam = est_head.index('inertia_ratio') if est else -1
     estimates = [(int(r[0]), [float(r[i]) for i in betas], float(r[i_lam])) for r in est]
     cmd_head, cmds = tables.get('wing_cmd', ([], []))
@@ -47,7 +47,8 @@ def summarize(bag: Path, skip_damaged: bool = False, period: Optional[float] = N
         raise ValueError(f'{bag}: cannot tell the maneuver period (no trajectory preset in the run configuration, '
                          f'fewer than two cycle boundaries); give --period-s')
     last = dict(zip(est_head, est[-1])) if est else None
-    return summarize_steps(state, estimates, saturated, period), last, period, source
+    names = [est_head[i][len('beta_'):] for i in betas]
+    return summarize_steps(state, estimates, saturated, period, names), last, period, source
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -77,10 +78,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         json.dump({'name': loc.label, 'bag': str(loc.bag), 'period_s': period, 'period_source': source,
                    **summary_dict(result)}, fh, indent=1)
     if last is not None:
-        betas = [float(v) for k, v in last.items() if k.startswith('beta')]
+        betas = [float(v) for k, v in last.items() if k.startswith('beta_')]   # beta_<name> (wdm_core.basis)
         ratio, inertia = float(last['inertia_ratio']), float(last['inertia'])
         save_estimates_yaml(str(out / 'estimates.yaml'),
-                            {'beta': betas, 'inertia_ratio': ratio, 'inertia': inertia, 'j_nom': inertia / ratio},
+                            {'beta': betas, 'basis': list(result.basis), 'inertia_ratio': ratio, 'inertia': inertia,
+                             'j_nom': inertia / ratio},
                             t=int(last['stamp_ns']) * 1e-9)
     return 0
 

@@ -209,7 +209,8 @@ def test_summary_and_export_of_the_run_come_from_its_bag(long_run, long_batch, t
     assert len(rows) == steps and list(rows[0])[:3] == ['stamp_ns', 'theta_d', 'theta_d_dot']
     with open(tmp_path / 'csv' / 'estimates.csv') as fh:
         head = next(csv.reader(fh))
-    assert head[:7] == ['stamp_ns', 'beta0', 'beta1', 'beta2', 'beta3', 'inertia_ratio', 'inertia']
+    assert head[:7] == ['stamp_ns', 'beta_gravity', 'beta_stiffness', 'beta_damping', 'beta_stiffness_nl',
+                        'inertia_ratio', 'inertia']
 
 
 def test_plant_frame_ids_are_the_shared_constants(long_run):

@@ -21,8 +21,8 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool, Trigger
 
 from wdm_controller.deadline_loop import DeadlineLoop
-from wdm_core.control import SCHEMA
-from wdm_core.controller_loop import ARRAY_LABELS, LOG_PHASE_INFO, LOG_PHASE_WARN, RESEND, ControllerLoop, Output
+from wdm_core.control import RENAMED_PARAMS, SCHEMA
+from wdm_core.controller_loop import LOG_PHASE_INFO, LOG_PHASE_WARN, RESEND, ControllerLoop, Output, array_labels
 from wdm_core.errors import ConfigError
 from wdm_core.input_guard import HOLD_STEP_ERROR
 from wdm_msgs.msg import ControllerState, EncoderReading, ParameterEstimates, WingCommand
@@ -37,6 +37,7 @@ from wdm_ros.time import ns_to_stamp, stamp_to_ns
 class AdaptiveControllerNode(SchemaParams, Node):
     def __init__(self) -> None:
         super().__init__('adaptive_controller')
+        self.renamed_parameters = RENAMED_PARAMS   # a params file still using an old name: told the new one
         settings = self.declare_schema(SCHEMA)
         try:
             wait_for = parse_wait_for(settings.ready_wait_for)
@@ -134,8 +135,8 @@ class AdaptiveControllerNode(SchemaParams, Node):
         self.state_pub.publish(st)
         self.est_pub.publish(est)
         arr = Float64MultiArray(data=out.array)
-        arr.layout.dim = [MultiArrayDimension(label=','.join(ARRAY_LABELS), size=len(ARRAY_LABELS),
-                                              stride=len(ARRAY_LABELS))]
+        labels = array_labels(self.core.settings.basis)
+        arr.layout.dim = [MultiArrayDimension(label=','.join(labels), size=len(labels), stride=len(labels))]
         self.array_pub.publish(arr)
 
     def on_shutdown(self) -> None:

@@ -27,6 +27,7 @@ import sys
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Optional, Sequence
 
+from wdm_core import basis
 from wdm_core.control import AdaptiveController, StepResult, load_params_yaml, settings_from_params
 from wdm_core.metrics import ABS_TOL_DEG, REL_TOL, RunMetrics, run_metrics
 from wdm_core.sim_config import build_plant, plant_sim_config
@@ -43,7 +44,7 @@ class CycleStats:
     rms_true_deg: float     # with the true (unquantized) angle
     saturated: int          # steps with phi clipped
     updates: int            # steps with an estimate update
-    beta: tuple[float, ...]
+    beta: tuple[float, ...]     # one per basis function (BatchResult.basis), N*m per unit of F_i
     inertia_ratio: float
 
 
@@ -55,6 +56,7 @@ class BatchResult:
     cycles: list[CycleStats] = field(default_factory=list)
     estimates: dict[str, Any] = field(default_factory=dict)
     steps: int = 0
+    basis: tuple[str, ...] = basis.PAPER_BASIS   # names of the basis functions (wdm_core.basis), one per beta
     metrics: Optional[RunMetrics] = None     # wdm_core.metrics of the run (the one definition)
 
     def steady_state(self) -> tuple[float, float]:
@@ -90,7 +92,8 @@ def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duratio
     plant_values = {**plant_values, 'lockstep': True, 'max_sim_time_s': float(duration)}
     pcfg = plant_sim_config(plant_values)
     plant = build_plant(pcfg)
-    result = BatchResult()
+    result = BatchResult(basis=ctl.config.basis)
+    labels = basis.labels(ctl.config.basis)
     acc: dict[int, list[Any]] = {}   # per cycle: n, -, -, sum (theta_d - theta_true)^2, counts, beta, ratio
     ts: list[float] = []
     es: list[float] = []
@@ -108,7 +111,7 @@ def run(plant_values: dict[str, Any], controller_values: dict[str, Any], duratio
         es.append(res.e)
         cs.append(res.cycle)
         if keep_rows:
-            result.rows.append(_row(ns, res, s.theta_true, s.phi_measured))
+            result.rows.append(_row(ns, res, s.theta_true, s.phi_measured, labels))
         t_next = (k + 1) * pcfg.step_period
         if pcfg.max_sim_time > 0.0 and t_next > pcfg.max_sim_time + 1e-12:
             break
@@ -142,24 +145,27 @@ def _accumulate(acc: dict[int, list[Any]], res: StepResult, theta_true: float) -
     a[7] = res.inertia_ratio
 
 
-ROW_FIELDS = ('stamp_ns', 't', 'theta', 'theta_true', 'theta_dot', 'theta_ddot', 'theta_d', 'theta_d_dot',
-              'theta_d_ddot', 'e', 'e1', 'xi', 'phi_cmd', 'phi', 'phi_measured', 'saturated', 'beta0', 'beta1',
-              'beta2', 'beta3', 'inertia_ratio', 'in_deadband', 'updated', 'cycle')
+def row_fields(names: Sequence[str] = basis.PAPER_BASIS) -> tuple[str, ...]:
+    """Columns of the per-step rows (steps.csv): one ``beta_<name>`` per basis function (wdm_core.basis)."""
+    return (('stamp_ns', 't', 'theta', 'theta_true', 'theta_dot', 'theta_ddot', 'theta_d', 'theta_d_dot',
+             'theta_d_ddot', 'e', 'e1', 'xi', 'phi_cmd', 'phi', 'phi_measured', 'saturated')
+            + basis.labels(names) + ('inertia_ratio', 'in_deadband', 'updated', 'cycle'))
 
 
-def _row(ns: int, r: StepResult, theta_true: float, phi_measured: float) -> dict[str, float]:
+def _row(ns: int, r: StepResult, theta_true: float, phi_measured: float,
+         labels: Sequence[str]) -> dict[str, float]:
     return {'stamp_ns': ns, 't': r.t, 'theta': r.theta, 'theta_true': theta_true, 'theta_dot': r.theta_dot,
             'theta_ddot': r.theta_ddot, 'theta_d': r.theta_d, 'theta_d_dot': r.theta_d_dot,
             'theta_d_ddot': r.theta_d_ddot, 'e': r.e, 'e1': r.e1, 'xi': r.xi, 'phi_cmd': r.phi_cmd, 'phi': r.phi,
-            'phi_measured': phi_measured, 'saturated': int(r.saturated), 'beta0': r.beta[0], 'beta1': r.beta[1],
-            'beta2': r.beta[2], 'beta3': r.beta[3], 'inertia_ratio': r.inertia_ratio,
+            'phi_measured': phi_measured, 'saturated': int(r.saturated), **dict(zip(labels, r.beta)),
+            'inertia_ratio': r.inertia_ratio,
             'in_deadband': int(r.in_deadband), 'updated': int(r.updated), 'cycle': r.cycle}
 
 
-def write_csv(path: str, rows: Iterable[dict[str, float]]) -> None:
-    """Per-step rows to CSV (SI units, stamp in ns)."""
+def write_csv(path: str, rows: Iterable[dict[str, float]], names: Sequence[str] = basis.PAPER_BASIS) -> None:
+    """Per-step rows to CSV (SI units, stamp in ns); ``names`` the basis of the run (BatchResult.basis)."""
     with open(path, 'w', newline='', encoding='utf-8') as fh:
-        w = csv.DictWriter(fh, fieldnames=ROW_FIELDS)
+        w = csv.DictWriter(fh, fieldnames=row_fields(names))
         w.writeheader()
         for row in rows:
             w.writerow(row)
@@ -169,7 +175,7 @@ def summary_dict(result: BatchResult) -> dict[str, Any]:
     """JSON-ready summary: cycles (deg), steady state, final estimates."""
     steady, t_ss = result.steady_state()
     tail = [c.rms_true_deg for c in result.cycles if c.rms_true_deg == c.rms_true_deg][-2:]
-    return {'steps': result.steps, 'steady_rms_deg': steady, 'time_to_steady_s': t_ss,
+    return {'steps': result.steps, 'basis': list(result.basis), 'steady_rms_deg': steady, 'time_to_steady_s': t_ss,
             'steady_rms_true_deg': sum(tail) / len(tail) if tail else math.nan,
             'estimates': result.estimates,
             'cycles': [{'cycle': c.cycle, 't_end': c.t_end, 'rms_deg': c.rms_deg, 'max_deg': c.max_deg,
@@ -199,12 +205,14 @@ def format_summary(name: str, result: BatchResult) -> str:
 
 def summarize_steps(state: Sequence[tuple[int, float, int]],
                     estimates: Sequence[tuple[int, Sequence[float], float]],
-                    saturated: Iterable[int], period: float) -> BatchResult:
+                    saturated: Iterable[int], period: float,
+                    names: Optional[Sequence[str]] = None) -> BatchResult:
     """Per-cycle statistics of a recorded run (wdm_bags' ``summary`` reads them from the bag).
 
     state: (stamp ns, e rad (NaN = safe hold), maneuver cycle) per control step; estimates: (stamp ns, beta
     (N m), inertia ratio) per estimates message; saturated: stamps (ns) of saturated wing commands; period: the
-    maneuver period (s).  The numbers are wdm_core.metrics' (a cycle counts when it is complete; safe-hold steps
+    maneuver period (s); names: the basis functions of the beta values (wdm_core.basis; None: four values are
+    the paper's four).  The numbers are wdm_core.metrics' (a cycle counts when it is complete; safe-hold steps
     are not errors).  Estimates per cycle are the last ones stamped in it; a step counts as an update when its
     estimates differ from the previous step's, as saturated when its wing command says so.
     """
@@ -227,8 +235,9 @@ def summarize_steps(state: Sequence[tuple[int, float, int]],
     t0 = state[0][0] if state else 0
     m = run_metrics([(ns - t0) * 1e-9 for ns, _, _ in state], [e for _, e, _ in state], [c for _, _, c in state],
                     period)
-    result = BatchResult(steps=sum(cm.samples for cm in m.cycles), metrics=m)
-    n_beta = len(est_rows[-1][1]) if est_rows else 0
+    n_beta = len(est_rows[-1][1]) if est_rows else len(names or basis.PAPER_BASIS)
+    names = tuple(names) if names else basis.names_of_recording([], n_beta)
+    result = BatchResult(steps=sum(cm.samples for cm in m.cycles), metrics=m, basis=names)
     for cm in m.cycles:
         n_sat, n_upd = acc[cm.cycle]
         beta, lam = est.get(cm.cycle, ((math.nan,) * n_beta, math.nan))
@@ -238,13 +247,14 @@ def summarize_steps(state: Sequence[tuple[int, float, int]],
                                         saturated=n_sat, updates=n_upd, beta=beta, inertia_ratio=lam))
     if est_rows:
         _, b, lam = est_rows[-1]
-        result.estimates = {'beta': list(b), 'inertia_ratio': lam}
+        result.estimates = {'beta': list(b), 'basis': list(names), 'inertia_ratio': lam}
     return result
 
 
 def format_markdown(name: str, result: BatchResult) -> str:
     """Markdown table rows: cycle, RMS and max error (deg), estimates at the cycle's end; then steady state."""
-    lines = [f'**{name}**', '', '| cycle | end (s) | RMS (deg) | max (deg) | beta_0..3 (N m) | Lambda |',
+    betas = ', '.join(basis.labels(result.basis))
+    lines = [f'**{name}**', '', f'| cycle | end (s) | RMS (deg) | max (deg) | {betas} | Lambda |',
              '|---:|---:|---:|---:|---|---:|']
     for c in result.cycles:
         if c.rms_deg != c.rms_deg:

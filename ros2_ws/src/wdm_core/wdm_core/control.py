@@ -7,7 +7,8 @@ Plant, in the paper's modified state equation (SI units):
 Control law (``pd_form='inertia_scaled'``, the Eq. (3) form; see docs/controller.md (a)):
 
     xi = J_bar (theta_d_ddot + kd e_dot + kp e) - M_a1k - M_gk - beta_bar . F
-    F  = [cos(theta + psi), -theta cos(theta), -(theta_dot/U) cos(theta), theta |theta| cos(theta)]
+    F  = the basis functions of wdm_core.basis (parameter ``basis``); the paper's four by default:
+         [cos(theta + psi), -theta cos(theta), -(theta_dot/U) cos(theta), theta |theta| cos(theta)]
     phi = xi / M_a2, clipped to the servo travel
 
 with e = theta_d - theta (rad), J_bar = inertia_ratio * J_nom, the known terms M_a1k, M_a2, M_gk
@@ -34,18 +35,24 @@ from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 
-from wdm_core import adaptation, input_guard, model, resume, servo_comp
+from wdm_core import adaptation, basis, input_guard, model, resume, servo_comp
+from wdm_core.basis import PAPER_BASIS
 from wdm_core.errors import ConfigError
 from wdm_core.estimator import DEFAULT_CUTOFF_HZ, Estimator
 from wdm_core.params import PlantParams
 from wdm_core.schema import Param, Schema
 from wdm_core.trajectory import PRESETS, Trajectory
 
-N_BETA = 4
 #: Declared ranges of the estimates (the node's parameters inertia_ratio0 and beta_bound use the same):
-#: a warm-start file or beta0 outside them is refused.
+#: a warm-start file or beta_initial outside them is refused.
 INERTIA_RATIO_RANGE = (1e-3, 100.0)
-BETA_LIMIT = 1e3   # N*m, |beta_i| <= BETA_LIMIT
+BETA_LIMIT = 1e3   # N*m (per unit of F_i), |beta_i| <= BETA_LIMIT
+#: Parameters that were renamed: a parameter file still setting the old name is refused with this sentence.
+RENAMED_PARAMS: dict[str, str] = {
+    'beta0': "was renamed 'beta_initial' (the initial beta estimates, one per function of the parameter 'basis', "
+             "so that beta0 is never both the vector and the paper's first component); rename it in the "
+             "parameter file",
+}
 
 
 # ----------------------------------------------------------------------------- SPR check
@@ -102,13 +109,6 @@ def require_spr(kp: float, kd: float, ke: float, param: str = 'kd') -> SprReport
     return report
 
 
-def basis(theta: float, theta_dot: float, psi: float, u_inf: float) -> tuple[float, float, float, float]:
-    """The paper's four basis functions F (theta in rad, theta_dot in rad/s, psi in rad, u_inf in m/s).
-
-    The unknown moment is modelled as beta . F (N*m), F dimensionless except F[2] in rad/m.
-    """
-    c = math.cos(theta)
-    return (math.cos(theta + psi), -theta * c, -(theta_dot / u_inf) * c, theta * abs(theta) * c)
 
 
 # ----------------------------------------------------------------------------- the law
@@ -131,7 +131,7 @@ class StepResult:
     phi: float              # sent to the servo (saturated)
     saturated: bool
     m_a2: float             # N*m/rad
-    beta: tuple[float, ...]     # after this step's update (one per basis function)
+    beta: tuple[float, ...]     # after this step's update, one per basis function (N*m per unit of F_i)
     inertia_ratio: float
     inertia: float          # kg*m^2
     adapting: bool
@@ -142,14 +142,17 @@ class StepResult:
 
 def control_law(theta: float, theta_dot: float, theta_d: float, theta_d_dot: float, theta_d_ddot: float,
                 beta: Sequence[float], inertia: float, kp: float, kd: float, known: PlantParams,
-                pd_form: str = 'inertia_scaled') -> tuple[float, float, tuple[float, float, float, float]]:
+                pd_form: str = 'inertia_scaled',
+                fns: Sequence[basis.BasisFn] = basis.functions(basis.PAPER_BASIS),
+                ) -> tuple[float, float, tuple[float, ...]]:
     """xi (N*m), M_a2 (N*m/rad) and F for the state (rad, rad/s), reference (rad, rad/s, rad/s^2),
-    estimates beta (N*m) and inertia J_bar (kg*m^2), with the known terms ``known`` (Table 2)."""
+    estimates beta (N*m per unit of F_i) and inertia J_bar (kg*m^2), with the known terms ``known``
+    (Table 2) and the basis functions ``fns`` (wdm_core.basis; the paper's four by default)."""
     e = theta_d - theta
     e_dot = theta_d_dot - theta_dot
     m_a1k, m_a2 = model.known_aero_moment_split(theta, theta_dot, known)
     m_gk = model.gravity_moment(theta, known)
-    f = basis(theta, theta_dot, known.psi, known.u_inf)
+    f = basis.evaluate(fns, theta, theta_dot, known.psi, known.u_inf)
     if pd_form == 'inertia_scaled':
         xi = inertia * (theta_d_ddot + kd * e_dot + kp * e)
     else:
@@ -175,7 +178,8 @@ class AdaptiveController:
         self.trajectory = trajectory if trajectory is not None else Trajectory.preset('baseline')
         self.estimator = Estimator(config.period, config.cutoff_hz)
         self.adapting = config.adapt
-        self.beta: list[float] = list(config.beta0)
+        self.basis_fns = basis.functions(config.basis)
+        self.beta: list[float] = list(config.beta_initial)
         self.inertia_ratio = config.inertia_ratio0
         self.law: Optional[adaptation.PredictionErrorLaw] = None
         self.servo_model: Optional[servo_comp.ServoModel] = None
@@ -215,8 +219,8 @@ class AdaptiveController:
 
     # -- estimates
     def reset_estimates(self) -> None:
-        """Back to the configured initial estimates (beta0, inertia_ratio0)."""
-        self.beta = list(self.config.beta0)
+        """Back to the configured initial estimates (beta_initial, inertia_ratio0)."""
+        self.beta = list(self.config.beta_initial)
         self.inertia_ratio = self.config.inertia_ratio0
         self._reset_law()
 
@@ -231,8 +235,10 @@ class AdaptiveController:
         self.inertia_ratio = float(self.law.inertia_ratio[0])
 
     def estimates(self) -> dict[str, Any]:
-        """Current estimates: beta (N*m, list of 4), inertia_ratio, inertia (kg*m^2), j_nom (kg*m^2)."""
-        return {'beta': [float(b) for b in self.beta], 'inertia_ratio': float(self.inertia_ratio),
+        """Current estimates: beta (list, one per basis function, N*m per unit of F_i), basis (their names),
+        inertia_ratio, inertia (kg*m^2), j_nom (kg*m^2)."""
+        return {'beta': [float(b) for b in self.beta], 'basis': list(self.config.basis),
+                'inertia_ratio': float(self.inertia_ratio),
                 'inertia': float(self.inertia_ratio * self.j_nom), 'j_nom': float(self.j_nom)}
 
     def excitation(self) -> dict[str, float]:
@@ -251,7 +257,15 @@ class AdaptiveController:
             beta = [float(b) for b in data['beta']]
             ratio = float(data['inertia_ratio'])
         except (KeyError, TypeError, ValueError) as exc:
-            raise ConfigError(source, f'needs beta (4 numbers) and inertia_ratio: {exc}') from None
+            raise ConfigError(source, f'needs beta (one number per basis function) and inertia_ratio: {exc}') from None
+        recorded = data.get('basis', [])
+        try:   # a file from before the estimates named their basis: the paper's four
+            names = basis.names_of_recording(recorded if isinstance(recorded, (list, tuple)) else [recorded], len(beta))
+        except ValueError as exc:
+            raise ConfigError(source, str(exc)) from None
+        if names != tuple(self.config.basis):
+            raise ConfigError(source, f'holds estimates for the basis {list(names)}, but the controller uses '
+                              f'{list(self.config.basis)} (parameter basis)')
         check_estimates(self.config, beta, ratio, source)
         self.beta = beta
         self.inertia_ratio = ratio
@@ -276,7 +290,7 @@ class AdaptiveController:
         e1 = e_dot + cfg.ke * e
         inertia = self.inertia_ratio * self.j_nom
         xi, m_a2, f = control_law(theta, theta_dot, theta_d, theta_d_dot, theta_d_ddot, self.beta, inertia,
-                                  cfg.kp, cfg.kd, self.known, cfg.pd_form)
+                                  cfg.kp, cfg.kd, self.known, cfg.pd_form, self.basis_fns)
         if abs(m_a2) > 1e-9:
             phi_cmd = xi / m_a2
         else:   # no authority: push towards the requested moment's side
@@ -331,12 +345,14 @@ class AdaptiveController:
 
 
 def check_estimates(config: Any, beta: list[float], ratio: float, source: str = 'estimates') -> None:
-    """ConfigError(source) unless beta (N*m, 4 values) and the inertia ratio lie in the parameters' ranges:
-    |beta_i| <= BETA_LIMIT, ratio in INERTIA_RATIO_RANGE, and with projection on, inside its bounds too."""
+    """ConfigError(source) unless beta (one value per basis function, N*m per unit of F_i) and the inertia
+    ratio lie in the parameters' ranges: |beta_i| <= BETA_LIMIT, ratio in INERTIA_RATIO_RANGE, and with
+    projection on, inside its bounds too."""
     lo, hi = INERTIA_RATIO_RANGE
-    if len(beta) != N_BETA or not all(math.isfinite(b) and abs(b) <= BETA_LIMIT for b in beta):
-        raise ConfigError(source, f'beta must be {N_BETA} finite numbers within +-{BETA_LIMIT:g} N*m '
-                          f'(the range of beta0), got {beta}')
+    n = len(config.basis)
+    if len(beta) != n or not all(math.isfinite(b) and abs(b) <= BETA_LIMIT for b in beta):
+        raise ConfigError(source, f'beta must be {n} finite numbers (one per basis function) within '
+                          f'+-{BETA_LIMIT:g} N*m (the range of beta_initial), got {beta}')
     if not (math.isfinite(ratio) and lo <= ratio <= hi):
         raise ConfigError(source,
                           f'inertia_ratio must be in [{lo:g}, {hi:g}] (the range of inertia_ratio0), got {ratio}')
@@ -399,9 +415,12 @@ PARAMS: tuple[Param, ...] = (
     Param('phi_min_deg', -45.0, 'Lower servo travel limit for the command', unit='deg', min=-90.0, max=90.0),
     Param('phi_max_deg', 45.0, 'Upper servo travel limit for the command', unit='deg', min=-90.0, max=90.0),
     Param('adapt', True, 'Adaptation enabled (service ~/set_adaptation sets this parameter too)', live=True),
-    Param('beta0', [0.0] * N_BETA, f'Initial beta estimates, {N_BETA} values (cold start)', unit='N*m',
-          min=-BETA_LIMIT, max=BETA_LIMIT, length=N_BETA),
-    Param('gain_weights', [1.0] * N_BETA, 'Per-basis multipliers of g1 (> 0)', min=0.0, length=N_BETA),
+    Param('basis', list(PAPER_BASIS), 'Basis functions F of the unknown moment beta . F, by name from the table '
+          "BASIS_FUNCTIONS in wdm_core/basis.py; default the paper's four", kind='str[]'),
+    Param('beta_initial', None, 'Initial beta estimates (cold start), one per basis function, N*m per unit of F_i; '
+          'unset = 0 each (was beta0)', unit='N*m', min=-BETA_LIMIT, max=BETA_LIMIT, kind='float[]'),
+    Param('gain_weights', None, 'Multipliers of g1, one per basis function (> 0); unset = 1 each', min=0.0,
+          kind='float[]'),
     Param('inertia_ratio0', 1.0, 'Initial inertia ratio Lambda = J_bar/J_nom', min=INERTIA_RATIO_RANGE[0],
           max=INERTIA_RATIO_RANGE[1]),
     Param('projection', False, 'Parameter projection (beyond the paper): clip Lambda and beta'),
@@ -409,8 +428,8 @@ PARAMS: tuple[Param, ...] = (
     Param('inertia_ratio_max', 3.0, 'Projection: upper bound of Lambda', min=1e-3, max=100.0),
     Param('beta_bound', 5.0, 'Projection: |beta_i| bound', unit='N*m', min=1e-6, max=BETA_LIMIT),
     Param('estimates_file', '', 'Warm start: load estimates from this YAML at start (values outside the ranges of '
-          'beta0/inertia_ratio0 refuse start-up; a missing or unreadable file is a warning and a cold start); '
-          'default path of ~/save_estimates'),
+          'beta_initial/inertia_ratio0, or for another basis, refuse start-up; a missing or unreadable file is a '
+          'warning and a cold start); default path of ~/save_estimates'),
     Param('estimates_file_required', False, 'A missing or unreadable estimates_file refuses start-up (exit 2) '
           'instead of a cold start'),
     Param('safe_phi_deg', 0.0, 'Wing command held while no encoder sample is fresh, a sample is rejected or the '
@@ -456,8 +475,13 @@ def _check_settings(s: Any) -> None:
         raise ConfigError('safe_phi_deg', f'{math.degrees(s.safe_phi):g} deg lies outside the travel [phi_min_deg, '
                           f'phi_max_deg] = [{math.degrees(s.phi_min):g}, {math.degrees(s.phi_max):g}] deg; '
                           'choose a value inside')
+    names = basis.check_basis(s.basis)
+    per = f'{len(names)} (one per basis function: {", ".join(names)})'
+    for name in ('beta_initial', 'gain_weights', 'pe_beta_min', 'pe_beta_max'):
+        if len(getattr(s, name)) != len(names):
+            raise ConfigError(name, f'must be {per} values, got {list(getattr(s, name))!r}')
     if not all(w > 0.0 for w in s.gain_weights):
-        raise ConfigError('gain_weights', f'must be {N_BETA} positive numbers, got {list(s.gain_weights)!r}')
+        raise ConfigError('gain_weights', f'must be {per} positive numbers, got {list(s.gain_weights)!r}')
     if not s.inertia_ratio_min < s.inertia_ratio_max:
         raise ConfigError('inertia_ratio_min', 'need 0 < inertia_ratio_min < inertia_ratio_max')
     s.pe.validate()                             # (checked whichever law runs, so a switch cannot fail later)
@@ -485,7 +509,7 @@ def _make_controller(self: Any) -> AdaptiveController:
         except ConfigError as exc:
             if self.estimates_file_required:
                 raise ConfigError('estimates_file', exc.message + ' (estimates_file_required is true)') from None
-            controller.start_note = (f'cold start: estimates_file unusable ({exc.message}); using beta0 and '
+            controller.start_note = (f'cold start: estimates_file unusable ({exc.message}); using beta_initial and '
                                      'inertia_ratio0 (set estimates_file_required: true to refuse instead)')
         else:
             controller.load_estimates(data, 'estimates_file')
@@ -503,7 +527,25 @@ def _pe(self: Any) -> adaptation.PredictionErrorSettings:
         rms_time=self.pe_rms_time_s)
 
 
+def per_basis_defaults(names: Sequence[str]) -> dict[str, list[float]]:
+    """Defaults of the parameters with one value per basis function (names from wdm_core.basis): beta_initial
+    0 (N*m per unit of F_i), gain_weights 1, the prediction-error box pe_beta_min/max -/+ each function's
+    ``pe_bound`` (N*m per unit of F_i)."""
+    rows = [basis.BASIS_FUNCTIONS[n] for n in basis.check_basis(names)]
+    return {'beta_initial': [0.0] * len(rows), 'gain_weights': [1.0] * len(rows),
+            'pe_beta_min': [-r.pe_bound for r in rows], 'pe_beta_max': [r.pe_bound for r in rows]}
+
+
+def _derive_per_basis(values: dict[str, Any]) -> None:
+    """Schema ``derive``: the per-basis-function lists left unset take :func:`per_basis_defaults` of the
+    chosen ``basis`` (in place; ROS units)."""
+    for name, default in per_basis_defaults(values['basis']).items():
+        if values.get(name) is None:
+            values[name] = default
+
+
 SCHEMA = Schema('adaptive_controller', PARAMS, checks=(_check_settings,), settings_name='ControllerConfig',
+                derive=_derive_per_basis,
                 namespace={'period': property(lambda self: 1.0 / self.rate_hz, doc='Control period T = 1/rate_hz, s.'),
                            'pe': property(_pe), 'make_controller': _make_controller})
 #: The controller's settings (generated from :data:`SCHEMA`; SI units: ``deadband``, ``phi_min``, ``phi_max``,
@@ -519,8 +561,12 @@ def settings_from_params(values: Mapping[str, Any]) -> Any:
     """The validated ControllerConfig for parameter values (ROS names, degrees in ``_deg`` keys).
 
     Missing keys take their defaults; unknown keys, wrong types, out-of-range values and failed
-    cross-field checks (the SPR condition included) raise ConfigError naming the ROS parameter.
+    cross-field checks (the SPR condition included) raise ConfigError naming the ROS parameter; a renamed
+    parameter (:data:`RENAMED_PARAMS`) is refused with a sentence naming the new name.
     """
+    renamed = sorted(set(values) & set(RENAMED_PARAMS))
+    if renamed:
+        raise ConfigError(renamed[0], RENAMED_PARAMS[renamed[0]])
     return SCHEMA.build(values)
 
 
@@ -545,7 +591,9 @@ def save_estimates_yaml(path: str, estimates: dict[str, Any], t: float = math.na
     import os
 
     import yaml
-    data = {'beta': [float(b) for b in estimates['beta']], 'inertia_ratio': float(estimates['inertia_ratio']),
+    data = {'beta': [float(b) for b in estimates['beta']],
+            'basis': [str(n) for n in estimates.get('basis', basis.PAPER_BASIS)],
+            'inertia_ratio': float(estimates['inertia_ratio']),
             'inertia': float(estimates['inertia']), 'j_nom': float(estimates['j_nom'])}
     if math.isfinite(t):
         data['t'] = float(t)
@@ -553,7 +601,8 @@ def save_estimates_yaml(path: str, estimates: dict[str, Any], t: float = math.na
     os.makedirs(directory, exist_ok=True)
     tmp = path + '.tmp'
     with open(tmp, 'w', encoding='utf-8') as fh:
-        fh.write('# Adaptive controller estimates (beta in N*m, inertia in kg*m^2); load with estimates_file\n')
+        fh.write('# Adaptive controller estimates (beta in N*m per unit of its basis function, named in basis; '
+                 'inertia in kg*m^2); load with estimates_file\n')
         yaml.safe_dump(data, fh, sort_keys=False)
     os.replace(tmp, path)
 

@@ -3,7 +3,7 @@
 The node unpacks each event (an encoder sample, a timer tick, the watchdog, the start-up gate opening,
 a failed callback) into plain numbers, calls :class:`ControllerLoop`, and packs the returned
 :class:`Output` into its messages: the wing command, the controller state, the estimates and the
-/wdm/estimates_array row (:data:`ARRAY_LABELS`).  Times: ``*_ns`` integer nanoseconds on the ROS clock,
+/wdm/estimates_array row (:func:`array_labels`).  Times: ``*_ns`` integer nanoseconds on the ROS clock,
 ``mono`` seconds on the host's monotonic clock (both passed in).
 
 trigger 'timer': each tick steps with the newest accepted sample, or holds the safe command while none is
@@ -18,16 +18,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Optional, Union
+from typing import Any, Optional, Sequence, Union
 
+from wdm_core import basis
 from wdm_core.control import controller_spr, save_estimates_yaml
 from wdm_core.input_guard import HOLD_NAMES, HOLD_NONE, HOLD_STALE, InputGuard, guard_config
 from wdm_core.resume import FaultResume, resume_config
 
-#: Labels of /wdm/estimates_array (std_msgs/Float64MultiArray), in order; also in layout.dim[0].label.
+#: Labels of /wdm/estimates_array (std_msgs/Float64MultiArray) after the estimates beta_<name>, one per basis
+#: function (wdm_core.basis, :func:`array_labels`), in order; all of them in layout.dim[0].label.
 #: (t: s since the controller's first step; stamp: header stamp of the step, s, the sort key for tools)
-ARRAY_LABELS = ('beta0', 'beta1', 'beta2', 'beta3', 'inertia_ratio', 'inertia', 'adapting', 'in_deadband',
-                'holding_safe', 'sample_age', 't', 'stamp')
+ARRAY_TAIL = ('inertia_ratio', 'inertia', 'adapting', 'in_deadband', 'holding_safe', 'sample_age', 't', 'stamp')
+
+
+def array_labels(names: Sequence[str]) -> tuple[str, ...]:
+    """All labels of /wdm/estimates_array for the basis ``names``: beta_<name> each, then :data:`ARRAY_TAIL`."""
+    return basis.labels(names) + ARRAY_TAIL
+
 PHASE_NAMES = ('run', 'hold', 'ramp')
 RESEND = 'resend'     # the sample was the last step's: send that command again (the plant may have missed it)
 #: Log kinds of Output.logs (the node keeps one call site per kind: rclpy's throttled logs need it)
@@ -158,7 +165,8 @@ class ControllerLoop:
                 adapting: bool, in_deadband: bool, age: float) -> Output:
         est = self.controller.estimates()
         estimates = dict(beta=est['beta'], inertia_ratio=est['inertia_ratio'], inertia=est['inertia'],
-                         adapting=adapting, in_deadband=in_deadband, **self.controller.excitation())
+                         adapting=adapting, in_deadband=in_deadband, basis_names=list(self.settings.basis),
+                         **self.controller.excitation())
         array = [*est['beta'], est['inertia_ratio'], est['inertia'], float(adapting), float(in_deadband),
                  float(self.holding), age, t, stamp_seconds(stamp_ns)]
         logs, self._logs = self._logs, []

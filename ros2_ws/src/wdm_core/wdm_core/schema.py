@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import sys
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
 
@@ -198,8 +199,12 @@ class Schema:
     """
 
     def __init__(self, node: str, params: Iterable[Param], checks: Sequence[Check] = (),
-                 settings_name: str = '', namespace: Optional[dict[str, Any]] = None) -> None:
+                 settings_name: str = '', namespace: Optional[dict[str, Any]] = None,
+                 derive: Optional[Callable[[dict[str, Any]], None]] = None, module: str = '') -> None:
         self.node = node
+        #: ``derive(values)`` fills, in place, unset parameters whose value follows from others (ROS units),
+        #: e.g. the per-basis-function lists from the chosen basis; None = nothing derived.
+        self.derive = derive
         self.params: tuple[Param, ...] = tuple(params)
         self.by_name: dict[str, Param] = {}
         fields_seen: set[str] = set()
@@ -209,6 +214,7 @@ class Schema:
             self.by_name[p.name] = p
             fields_seen.add(p.field)
         self.checks = tuple(checks)
+        derived_defaults = self.resolve({})   # the field defaults: declared defaults, unset ones derived
         ns = dict(namespace or {})
         ns.setdefault('validate', _validate_method)
         ns['schema'] = self
@@ -217,9 +223,11 @@ class Schema:
         self.settings_type: Any = dataclasses.make_dataclass(
             settings_name or ''.join(w.capitalize() for w in node.split('_')) + 'Settings',
             [(p.field, Optional[_PY_TYPES[p.kind]] if p.default is None else _PY_TYPES[p.kind],
-              dataclasses.field(default=p.to_si(check_value(p, p.default))))
+              dataclasses.field(default=p.to_si(check_value(p, derived_defaults[p.name]))))
              for p in self.params],
             frozen=True, namespace=ns)
+        # the module that binds the class under its name (so pickle, e.g. multiprocessing, finds it)
+        self.settings_type.__module__ = module or sys._getframe(1).f_globals.get('__name__', __name__)
 
     @staticmethod
     def _origin() -> str:
@@ -257,6 +265,8 @@ class Schema:
             if name not in self.by_name:
                 raise self.unknown_error(name)
             out[name] = value
+        if self.derive is not None:
+            self.derive(out)
         for p in self.params:
             out[p.name] = check_value(p, out[p.name])
             if isinstance(out[p.name], tuple):

@@ -89,7 +89,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             print((batch.format_markdown if args.markdown else batch.format_summary)(label, result), flush=True)
             if args.out and not grid:
                 os.makedirs(args.out, exist_ok=True)
-                batch.write_csv(os.path.join(args.out, 'steps.csv'), result.rows)
+                batch.write_csv(os.path.join(args.out, 'steps.csv'), result.rows, result.basis)
                 with open(os.path.join(args.out, 'summary.json'), 'w', encoding='utf-8') as fh:
                     json.dump({'name': name, 'files': files, **batch.summary_dict(result)}, fh, indent=1)
                 save_estimates_yaml(os.path.join(args.out, 'estimates.yaml'), result.estimates)
