@@ -5,7 +5,8 @@ one row per message in stamp order, stamps in ns, SI units (the files and column
 node wrote beside the bag; the bag is the one record, these are a plain-text view of it):
 
 - ``controller_state.csv``: stamp_ns, theta_d, theta_d_dot, theta_d_ddot, theta, theta_dot, theta_ddot, e,
-  e_dot, e1, xi, phi_cmd, maneuver_cycle, sample_age (/wdm/controller_state);
+  e_dot, e1, xi, phi_cmd, maneuver_cycle, sample_age, rejected_samples, hold_reason, resume_phase
+  (/wdm/controller_state);
 - ``estimates.csv``: stamp_ns, beta0..beta<n-1> (one per basis function, N m), inertia_ratio, inertia, adapting,
   in_deadband, then prediction_error_rms, covariance_trace, covariance_min_eig where the bag has them
   (/wdm/estimates);
@@ -29,7 +30,7 @@ STATE_TYPE = 'wdm_msgs/msg/ControllerState'
 ESTIMATES_TYPE = 'wdm_msgs/msg/ParameterEstimates'
 WING_CMD_TYPE = 'wdm_msgs/msg/WingCommand'
 STATE_FIELDS = ('theta_d', 'theta_d_dot', 'theta_d_ddot', 'theta', 'theta_dot', 'theta_ddot', 'e', 'e_dot', 'e1',
-                'xi', 'phi_cmd', 'maneuver_cycle', 'sample_age')
+                'xi', 'phi_cmd', 'maneuver_cycle', 'sample_age', 'rejected_samples', 'hold_reason', 'resume_phase')
 EST_TAIL = ('inertia_ratio', 'inertia', 'adapting', 'in_deadband')
 EST_EXTRA = ('prediction_error_rms', 'covariance_trace', 'covariance_min_eig')
 CMD_FIELDS = ('phi', 'xi', 'saturated')
