@@ -69,15 +69,19 @@ def test_summary_of_a_recording_matches_the_run_it_recorded():
              str(cfg.parents[1] / 'wdm_experiments' / 'config' / 'delta_adaptive.yaml')]
     res = _batch.run(_batch.merged_params(files, 'plant_sim'),
                      _batch.merged_params(files, 'adaptive_controller'), duration=2 * 16.7)
-    n_beta = len(res.cycles[0].beta)
+    from wdm_core import basis
+    labels = basis.labels(res.basis)
+    assert labels == ('beta_gravity', 'beta_stiffness', 'beta_damping', 'beta_stiffness_nl')
     rec = _batch.summarize_steps(
         [(r['stamp_ns'], r['e'], r['cycle']) for r in res.rows],
-        [(r['stamp_ns'], [r[f'beta{i}'] for i in range(n_beta)], r['inertia_ratio']) for r in res.rows],
-        [r['stamp_ns'] for r in res.rows if r['saturated']], 16.7)
+        [(r['stamp_ns'], [r[c] for c in labels], r['inertia_ratio']) for r in res.rows],
+        [r['stamp_ns'] for r in res.rows if r['saturated']], 16.7, res.basis)
     assert [c.cycle for c in rec.cycles] == [c.cycle for c in res.cycles]
     for mine, theirs in zip(rec.cycles, res.cycles):
         assert mine.updates == theirs.updates > 0
         assert mine.saturated == theirs.saturated
         if theirs.rms_deg == theirs.rms_deg:
             assert abs(mine.rms_deg - theirs.rms_deg) < 1e-9
+        assert mine.beta == pytest.approx(theirs.beta, abs=1e-12)
+    assert rec.basis == res.basis and rec.estimates['basis'] == list(res.basis)
     assert rec.steady_state() == pytest.approx(res.steady_state(), abs=1e-9)

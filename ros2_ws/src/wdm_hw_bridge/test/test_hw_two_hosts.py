@@ -262,7 +262,8 @@ def test_closed_loop_across_two_hosts_and_a_1s_link_cut(two_hosts, tmp_path):
     est = recorder_rows(rec_dir / 'estimates.csv')
     frozen = [r for r in est if cut_ns + 0.3e9 < r['stamp_ns'] < t_run]
     assert frozen and all(r['adapting'] == 0.0 for r in frozen), 'adapting while cut off or resuming'
-    assert all([r[f'beta{j}'] for j in range(4)] == [frozen[0][f'beta{j}'] for j in range(4)] for r in frozen), \
+    names = [k for k in frozen[0] if k.startswith('beta')]
+    assert all([r[k] for k in names] == [frozen[0][k] for k in names] for r in frozen), \
         'the estimates moved while the link was cut or before the resume ended'
     # and no control step used an old sample: every step's sample was fresh (the backlog's were stale)
     steps = [r for r in state if r['stamp_ns'] > up_ns and not math.isnan(r['xi'])]
