@@ -192,7 +192,7 @@ def test_closed_loop_across_two_hosts_and_a_1s_link_cut(two_hosts, tmp_path):
         assert sh('ip', '-n', NS[0], 'link', 'set', VETH[0], 'up').returncode == 0
         t_up = time.monotonic()
         t_end = t_up + 20.0
-        while time.monotonic() < t_end and len(active_cmds(up_ns)) < 30:
+        while time.monotonic() < t_end and len(active_cmds(up_ns)) < 160:   # past the 1.5 s resume ramp
             time.sleep(0.1)
         resumed = active_cmds(up_ns)
         t_resumed = (resumed[0]['rx'] - up_ns) * 1e-9 if resumed else None
@@ -259,7 +259,7 @@ def test_closed_loop_across_two_hosts_and_a_1s_link_cut(two_hosts, tmp_path):
                  if r['stamp_ns'] > up_ns and (r['hold_reason'], r['resume_phase']) == (0, 0))
     # the estimates are frozen from the cut (after the rollback at the fault, brief_gap_s into it) until the
     # ramp has ended: the backlog the link delivered on its return never fed adaptation
-    est = recorder_rows(rec_dir / 'estimates.csv')
+    est = recorder_rows(rec_dir / 'bag', 'estimates')
     frozen = [r for r in est if cut_ns + 0.3e9 < r['stamp_ns'] < t_run]
     assert frozen and all(r['adapting'] == 0.0 for r in frozen), 'adapting while cut off or resuming'
     names = [k for k in frozen[0] if k.startswith('beta')]
