@@ -261,7 +261,7 @@ def judge(states, ests, ev, t_prev, t0):
     while i > 0 and states[i - 1][0] > t_inj and states[i - 1][1]['hold_reason'] != 0:
         i -= 1
     t_hold = states[i][0]
-    betas = [(t, [r[f'beta{j}'] for j in range(4)], r['adapting']) for t, r in ests]
+    betas = [(t, [v for k, v in r.items() if k.startswith('beta')], r['adapting']) for t, r in ests]
     beta0 = next(b for t, b, _ in reversed(betas) if t <= t_inj)
     beta1 = next(b for t, b, _ in betas if t >= t_res)
     peak = max(max(abs(a - b) for a, b in zip(b, beta0)) for t, b, _ in betas if t_inj <= t <= t_res)
