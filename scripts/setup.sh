@@ -116,6 +116,9 @@ if [ $FORCE = 0 ] && [ -f "$BSTAMP" ] && [ "$(cat "$BSTAMP")" = "$SRC_HASH" ]; t
     say "workspace up to date (ros2_ws/install)"
 else
     say "colcon build in ros2_ws/"
+    # --symlink-install links build/ and install/ to source files; after a file moved or was removed
+    # (git pull), the dangling links make colcon's copy fail: drop them, colcon makes the current ones.
+    find ros2_ws/build ros2_ws/install -xtype l -delete 2>/dev/null || true
     ( cd ros2_ws && colcon build --symlink-install --event-handlers console_direct- ) > "$ROOT/ros2_ws/.colcon-build.log" 2>&1 \
         || { tail -n 40 "$ROOT/ros2_ws/.colcon-build.log" >&2; fail "colcon build failed (log: ros2_ws/.colcon-build.log)" "read the error above; a CMake 'non-existent path' error means the export fix did not apply: rerun with --force"; }
     echo "$SRC_HASH" > "$BSTAMP"
