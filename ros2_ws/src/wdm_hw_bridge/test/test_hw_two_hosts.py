@@ -257,11 +257,18 @@ def test_closed_loop_across_two_hosts_and_a_1s_link_cut(two_hosts, tmp_path):
     assert all(k[1] == 1 for k in compact[i_hold:i_ramp]), compact     # held until the estimator restarted
     t_run = next(r['stamp_ns'] for r in after
                  if r['stamp_ns'] > up_ns and (r['hold_reason'], r['resume_phase']) == (0, 0))
-    # the estimates are frozen from the cut (after the rollback at the fault, brief_gap_s into it) until the
-    # ramp has ended: the backlog the link delivered on its return never fed adaptation
+    # the estimates are frozen from the cut until the ramp has ended: not adapting from the hold's first step,
+    # and constant from the rollback on, which happens at the first hold step more than brief_gap_s after the
+    # hold began (wdm_core/resume.py; brief_gap_s from the controller's parameter files): the backlog the
+    # link delivered on its return never fed adaptation
+    from wdm_core.control import load_params_yaml, settings_from_params
+    brief_gap_ns = settings_from_params({k: v for f in CONFIGS[1:3] for k, v in load_params_yaml(f).items()
+                                         }).brief_gap_s * 1e9
+    t_hold0 = next(r['stamp_ns'] for r in after if int(r['resume_phase']) == 1)
     est = recorder_rows(rec_dir / 'bag', 'estimates')
-    frozen = [r for r in est if cut_ns + 0.3e9 < r['stamp_ns'] < t_run]
-    assert frozen and all(r['adapting'] == 0.0 for r in frozen), 'adapting while cut off or resuming'
+    held = [r for r in est if t_hold0 <= r['stamp_ns'] < t_run]
+    assert held and all(r['adapting'] == 0.0 for r in held), 'adapting while cut off or resuming'
+    frozen = [r for r in held if r['stamp_ns'] > t_hold0 + brief_gap_ns]
     names = [k for k in frozen[0] if k.startswith('beta')]
     assert all([r[k] for k in names] == [frozen[0][k] for k in names] for r in frozen), \
         'the estimates moved while the link was cut or before the resume ended'
