@@ -79,3 +79,14 @@ def test_adapt_switch_respects_the_resume_ramp():
     out = _steps(loop, 4, 1)[0]
     assert not out.estimates['adapting']       # recovering / ramping: adaptation frozen
     assert loop.safety.user_adapting
+
+
+def test_a_hold_step_carries_the_maneuver_cycle_it_falls_in():
+    """A safe-hold state names the maneuver cycle of its time (the summary counts it there), 0 before the start."""
+    from wdm_core.input_guard import HOLD_STALE
+    loop = ControllerLoop(settings_from_params({'trigger': 'sample'}), 0.0)
+    assert loop.hold(0, math.inf, HOLD_STALE).state['maneuver_cycle'] == 0      # before the first step
+    _steps(loop, 0, 3)
+    period = loop.controller.trajectory.params.period
+    out = loop.hold(int(round((1.5 * period) * 1e9)), math.inf, HOLD_STALE)
+    assert math.isnan(out.state['e']) and out.state['maneuver_cycle'] == 1

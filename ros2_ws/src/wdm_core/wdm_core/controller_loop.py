@@ -200,8 +200,12 @@ class ControllerLoop:
         self.holding = True
         self._log_phase(reason, detail)
         safe = self.settings.safe_phi
+        # the maneuver cycle runs on through a hold (wdm_core/resume.py): a hold step is counted in the cycle
+        # it falls in (wdm_core.metrics counts safe-hold steps per cycle), 0 before the first control step
+        cycle = self.controller.trajectory.cycle(t) if math.isfinite(t) else 0
         state = dict(phi_cmd=safe, xi=math.nan, e=math.nan, e_dot=math.nan, e1=math.nan, sample_age=age,
-                     rejected_samples=self.guard.rejected, hold_reason=out.reason, resume_phase=out.phase)
+                     rejected_samples=self.guard.rejected, hold_reason=out.reason, resume_phase=out.phase,
+                     maneuver_cycle=cycle)
         return self._output(max(now_ns, 0), safe, math.nan, False, state, math.nan, self.controller.adapting,
                             False, age)
 
