@@ -4,8 +4,11 @@
 logging each process to ``<tmp_path>/logs/<name>.log``; it starts executables by package and name
 (``nodes.start('plant', 'wdm_plant_sim', 'plant_sim', [...], ready=Announced())``), waits for
 readiness on the ROS graph, and stops everything (SIGINT, SIGTERM, SIGKILL) when the test ends.
+
+``cpu_load``: two CPU-bound processes beside the test (the team's load standard), ended afterwards.
 """
 import os
+import subprocess
 
 import pytest
 
@@ -18,3 +21,12 @@ def nodes(tmp_path):
         env['ROS_DOMAIN_ID'] = os.environ['WDM_TEST_DOMAIN_ID']
     with Supervisor(tmp_path / 'logs', env) as sup:
         yield sup
+
+
+@pytest.fixture
+def cpu_load():
+    procs = [subprocess.Popen(['sh', '-c', 'while :; do :; done']) for _ in range(2)]
+    yield procs
+    for p in procs:
+        p.kill()
+        p.wait()

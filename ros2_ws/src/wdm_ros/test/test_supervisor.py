@@ -16,15 +16,6 @@ from wdm_ros.supervisor import Announced, NodeFailed, Supervisor, find_executabl
 
 
 @pytest.fixture
-def cpu_load():
-    procs = [subprocess.Popen(['sh', '-c', 'while :; do :; done']) for _ in range(2)]
-    yield procs
-    for p in procs:
-        p.kill()
-        p.wait()
-
-
-@pytest.fixture
 def env():
     return dict(os.environ, ROS_DOMAIN_ID=os.environ.get('WDM_TEST_DOMAIN_ID', '0'), PYTHONUNBUFFERED='1')
 
