@@ -1,5 +1,6 @@
 """wdm_ros.supervisor: order and readiness on the graph, a node that dies at start, a clean stop with
-nothing left running (checked with ps), the supervisor killed -> its children gone.  Every test runs
+nothing left running (checked with ps), the supervisor killed -> its children gone, SCHED_FIFO on
+request (and a clear refusal where it is not permitted).  Every test runs
 beside two CPU-bound processes (the team's load standard)."""
 
 import os
@@ -12,7 +13,7 @@ import time
 import pytest
 
 pytest.importorskip('rclpy')
-from wdm_ros.supervisor import Announced, NodeFailed, Supervisor, find_executable  # noqa: E402
+from wdm_ros.supervisor import Announced, NodeFailed, Supervisor, find_executable, realtime_permitted  # noqa: E402
 
 
 @pytest.fixture
@@ -88,6 +89,11 @@ def test_a_peer_that_dies_while_waiting_is_reported(tmp_path, env):
         with pytest.raises(NodeFailed) as err:
             sup.wait_exit(long, timeout=30)
     assert err.value.name == 'dies' and err.value.returncode == 3 and 'no device' in err.value.tail
+    with Supervisor(tmp_path / 'again', env) as sup:     # a process stopped by the supervisor is no failure
+        first = sup.start_cmd('first', ['sleep', '60'])
+        assert sup.stop(first) == -signal.SIGINT
+        short = sup.start_cmd('second', [sys.executable, '-c', 'pass'], expect_exit=True)
+        assert sup.wait_exit(short, timeout=30) == 0
     with pytest.raises(FileNotFoundError, match='build it'):
         find_executable('wdm_controller', 'no_such_node')
 
@@ -134,3 +140,54 @@ def test_supervisor_killed_takes_its_children_with_it(tmp_path, env, cpu_load):
         if runner.poll() is None:
             runner.kill()
             runner.wait()
+
+
+# Prints its own scheduling policy and priority, and its child's (a program's helper inherits the policy).
+SCHED_REPORT = [sys.executable, '-c', textwrap.dedent('''
+    import os, subprocess, sys
+    child = subprocess.run([sys.executable, '-c', 'import os; print(os.sched_getscheduler(0), '
+                            'os.sched_getparam(0).sched_priority)'], capture_output=True, text=True).stdout
+    print(os.sched_getscheduler(0), os.sched_getparam(0).sched_priority, child.strip(), flush=True)
+''')]
+
+
+@pytest.mark.skipif(not realtime_permitted(7), reason='SCHED_FIFO 7 not permitted here (root or rtprio >= 7)')
+def test_realtime_priority_is_set_before_exec_and_inherited(tmp_path, env):
+    with Supervisor(tmp_path, env) as sup:
+        rt = sup.start_cmd('rt', SCHED_REPORT, expect_exit=True, realtime_priority=7)
+        normal = sup.start_cmd('normal', SCHED_REPORT, expect_exit=True)
+        assert sup.wait_exit(rt, 30) == 0 and sup.wait_exit(normal, 30) == 0
+        with pytest.raises(ValueError, match='1..99'):
+            sup.start_cmd('absurd', ['true'], realtime_priority=100)
+    fifo, other = os.SCHED_FIFO, os.SCHED_OTHER
+    assert rt.tail().split() == [str(fifo), '7', str(fifo), '7']       # it and its child at SCHED_FIFO 7
+    assert normal.tail().split() == [str(other), '0', str(other), '0']
+
+
+def test_realtime_priority_refused_is_a_clear_error(tmp_path, env):
+    """Where the kernel refuses SCHED_FIFO (here: a supervisor without CAP_SYS_NICE and with an rtprio
+    limit of 0), start raises PermissionError naming the fix, and the supervisor still works."""
+    script = tmp_path / 'refused.py'
+    script.write_text(textwrap.dedent(f'''
+        import resource
+        from wdm_ros.supervisor import Supervisor
+        resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
+        with Supervisor({str(tmp_path / "logs")!r}) as sup:
+            try:
+                sup.start_cmd('bridge', ['sleep', '30'], realtime_priority=15)
+            except PermissionError as exc:
+                print('REFUSED', exc, flush=True)
+            ok = sup.start_cmd('after', ['true'], expect_exit=True)
+            print('AFTER', sup.wait_exit(ok, 30), flush=True)
+    '''))
+    cmd = [sys.executable, str(script)]
+    if os.geteuid() == 0:           # root: without CAP_SYS_NICE the rtprio limit applies
+        if not os.path.exists('/usr/bin/setpriv'):
+            pytest.skip('needs setpriv (util-linux) to drop CAP_SYS_NICE as root')
+        cmd = ['setpriv', '--inh-caps=-sys_nice', '--bounding-set=-sys_nice', *cmd]
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert 'REFUSED bridge: cannot run at realtime_priority 15 (SCHED_FIFO 15 refused: Operation not permitted)' \
+        in out.stdout
+    assert 'rtprio 15' in out.stdout and 'without realtime_priority' in out.stdout
+    assert 'AFTER 0' in out.stdout

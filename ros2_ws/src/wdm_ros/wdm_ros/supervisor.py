@@ -12,6 +12,11 @@ What it does, and how:
   child asks the kernel for SIGTERM when its parent dies (``prctl(PR_SET_PDEATHSIG)``; the nodes
   shut down cleanly on it).  Start children from the thread that owns the supervisor (the kernel
   ties that signal to the creating thread).
+* **Real-time priority on request**: ``realtime_priority=N`` (1..99) runs the child at SCHED_FIFO N,
+  set in the child before it execs (so whatever it starts inherits it), as a rig computer runs its
+  real-time processes ahead of other work; where the kernel refuses (no root / CAP_SYS_NICE and an
+  rtprio limit below N) the start raises PermissionError naming the fix.  :func:`realtime_permitted`
+  says beforehand whether it would be granted.
 * **Readiness on the ROS graph, not on log lines**: :class:`Announced` waits for the node's own
   announcement on /wdm/ready (wdm_ros.readiness; matched by the child's pid, so a node of the same
   name elsewhere in the domain cannot stand in for it), optionally with minimum matched-publisher
@@ -22,7 +27,8 @@ What it does, and how:
   reused before the stragglers of the group are killed.
 * **Logs**: each node's stdout and stderr go to ``<log_dir>/<name>.log``.
 * **Failures**: a node that exits while it is waited on (or that another wait watches) raises
-  :class:`NodeFailed` with its exit code and the tail of its log.
+  :class:`NodeFailed` with its exit code and the tail of its log; one the supervisor has stopped
+  does not (a test stops a node and starts the next).
 
 Pure Python: the ROS side (graph queries, /wdm/ready) is :class:`wdm_ros.graph.GraphWatcher`,
 created on first need.
@@ -81,12 +87,33 @@ def find_executable(package: str, executable: str, env: Optional[Mapping[str, st
                             f'(build it: bash scripts/setup.sh, then source scripts/env.sh)')
 
 
-def _die_with_parent(parent_pid: int) -> Callable[[], None]:
+def realtime_permitted(priority: int = 20) -> bool:
+    """True if this process may start children at SCHED_FIFO ``priority`` (root, or an rtprio limit
+    of at least ``priority``; a container without CAP_SYS_NICE can still refuse: the start says so)."""
+    import resource
+    if not hasattr(os, 'sched_setscheduler'):
+        return False
+    return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] >= priority
+
+
+def _preexec(parent_pid: Optional[int], realtime_priority: Optional[int]) -> Optional[Callable[[], None]]:
+    """The child's set-up before exec: the parent-death signal (unless ``parent_pid`` is None: detached),
+    then SCHED_FIFO ``realtime_priority`` (a refusal is written to the child's log, fd 2, and raised)."""
+    if parent_pid is None and realtime_priority is None:
+        return None
+
     def preexec() -> None:
-        if _LIBC is not None:
-            _LIBC.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
-        if os.getppid() != parent_pid:      # the parent died before prctl took effect
-            os._exit(1)
+        if parent_pid is not None:
+            if _LIBC is not None:
+                _LIBC.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+            if os.getppid() != parent_pid:      # the parent died before prctl took effect
+                os._exit(1)
+        if realtime_priority is not None:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(realtime_priority))
+            except OSError as exc:
+                os.write(2, f'SCHED_FIFO {realtime_priority} refused: {exc.strerror}\n'.encode())
+                raise
     return preexec
 
 
@@ -101,6 +128,7 @@ class Proc:
     expect_exit: bool = False     # a one-shot or a node that ends the run by itself (plant_sim)
     returncode: Optional[int] = None
     on_reap: Optional[Callable[[], None]] = None
+    stopped: bool = False         # stopped (and reaped) by the supervisor: its exit is no failure
 
     @property
     def pid(self) -> int:
@@ -134,6 +162,7 @@ class Proc:
         except (ProcessLookupError, PermissionError):
             pass
         self.popen.wait()
+        self.stopped = True
 
     def tail(self, lines: int = 15) -> str:
         """The last ``lines`` lines of its log."""
@@ -222,25 +251,41 @@ class Supervisor:
     # ---- starting
     def start(self, name: str, package: str, executable: str, args: Sequence[str] = (),
               ready: Optional[Readiness] = None, timeout: float = 60.0, expect_exit: bool = False,
-              detached: bool = False) -> Proc:
+              detached: bool = False, realtime_priority: Optional[int] = None, pass_fds: Sequence[int] = ()) -> Proc:
         """Start ``package``'s ``executable`` with ``args``; wait for ``ready`` (if given).
 
         ``expect_exit``: it ends by itself (a one-shot, the lockstep plant): its exit with code 0 is
         not a failure.  ``detached``: it outlives the supervisor (no parent-death signal; for
-        ``run_emulated --detach``)."""
+        ``run_emulated --detach``).  ``realtime_priority``: run it at SCHED_FIFO 1..99 (set before
+        exec; PermissionError with the fix if the kernel refuses, ValueError outside 1..99).
+        ``pass_fds``: file descriptors it inherits (a pipe, as the bridge passes its guard one)."""
         return self.start_cmd(name, [str(find_executable(package, executable, self.env)), *map(str, args)],
-                              ready, timeout, expect_exit, detached)
+                              ready, timeout, expect_exit, detached, realtime_priority, pass_fds)
 
     def start_cmd(self, name: str, cmd: Sequence[str], ready: Optional[Readiness] = None,
-                  timeout: float = 60.0, expect_exit: bool = False, detached: bool = False) -> Proc:
+                  timeout: float = 60.0, expect_exit: bool = False, detached: bool = False,
+                  realtime_priority: Optional[int] = None, pass_fds: Sequence[int] = ()) -> Proc:
         """Start a command (any program); wait for ``ready`` (if given).  Options as :meth:`start`."""
         if any(p.name == name for p in self.procs):
             raise ValueError(f'a process named {name!r} was already started')
+        if realtime_priority is not None and not 1 <= realtime_priority <= 99:
+            raise ValueError(f'{name}: realtime_priority {realtime_priority} is not a SCHED_FIFO priority '
+                             f'(1..99; None = normal scheduling)')
         log = self.log_dir / f'{name}.log'
         with open(log, 'wb') as out:
-            popen = subprocess.Popen(list(cmd), stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                     env=self.env, start_new_session=True,
-                                     preexec_fn=None if detached else _die_with_parent(os.getpid()))
+            try:
+                popen = subprocess.Popen(list(cmd), stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                         env=self.env, start_new_session=True, pass_fds=tuple(pass_fds),
+                                         preexec_fn=_preexec(None if detached else os.getpid(), realtime_priority))
+            except subprocess.SubprocessError:
+                if realtime_priority is None:
+                    raise
+                why = log.read_text(errors='replace').strip() or 'SCHED_FIFO refused'
+                raise PermissionError(
+                    f'{name}: cannot run at realtime_priority {realtime_priority} ({why}): SCHED_FIFO needs root '
+                    f'(CAP_SYS_NICE) or an rtprio limit of at least {realtime_priority} (a line '
+                    f'"<user> - rtprio {realtime_priority}" in /etc/security/limits.conf, then log in again); '
+                    f'or start it without realtime_priority') from None
         proc = Proc(name, list(cmd), log, popen, expect_exit)
         if not detached:
             self._tell_watchdog(f'+{popen.pid}')
@@ -270,7 +315,7 @@ class Supervisor:
     def _check_others(self, skip: Iterable[Proc] = ()) -> None:
         skip = set(id(p) for p in skip)
         for p in self.procs:
-            if id(p) in skip:
+            if id(p) in skip or p.stopped:
                 continue
             code = p.poll()
             if code is not None and not (p.expect_exit and code == 0):
