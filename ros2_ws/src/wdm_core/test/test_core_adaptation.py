@@ -8,12 +8,12 @@ from wdm_experiments.catalog import experiment_files  # the experiments' params 
 from wdm_core import adaptation, batch
 from wdm_core.adaptation import (
     PredictionErrorLaw,
-    PredictionErrorSettings,
     filter_matrices,
     forgetting_factor,
     project_box,
     rls_update,
 )
+from wdm_core.adaptation import settings_from_params as pe_settings_from_params
 from wdm_core.control import settings_from_params
 from wdm_core.errors import ConfigError
 
@@ -50,7 +50,7 @@ def test_initial_covariance_is_a_prior_per_parameter():
     """P0 = diag(pe_p0 x4, pe_p0_inertia_ratio); without forgetting, RLS from it solves the regularized normal
     equations (Phi'Phi/m2 + P0^-1) (p - p_init) = Phi'(y - Phi p_init)/m2: a small Lambda entry holds Lambda
     near its start where the data say little, and not where they say much."""
-    s = PredictionErrorSettings(period=T, p0=20.0, p0_inertia_ratio=0.5)
+    s = pe_settings_from_params({'pe_p0': 20.0, 'pe_p0_inertia_ratio': 0.5}, T)
     law = PredictionErrorLaw(s, np.zeros((1, 4)), np.ones(1), 0.109)
     assert np.array_equal(law.cov[0], np.diag([20.0, 20.0, 20.0, 20.0, 0.5]))
     rng = np.random.default_rng(3)
@@ -80,7 +80,7 @@ def test_projection_keeps_the_bounds_and_leaves_inside_points_alone():
 
 
 def test_law_projection_holds_under_absurd_measurements():
-    s = PredictionErrorSettings(period=T)
+    s = pe_settings_from_params({}, T)
     law = PredictionErrorLaw(s, np.zeros((1, 4)), np.ones(1), 0.109)
     rng = np.random.default_rng(0)
     for _ in range(300):
@@ -96,7 +96,7 @@ def test_forgetting_stops_at_the_trace_bound():
     assert mu[0] == pytest.approx(1.0 - 0.001 * (1.0 - 5.0 / 50.0))
     assert mu[1] == 1.0   # trace 100 > 50: no forgetting
     # with no excitation the covariance grows only up to the bound
-    s = PredictionErrorSettings(period=T, forgetting=1.0, trace_max=100.0, p0=1.0)
+    s = pe_settings_from_params({'pe_forgetting': 1.0, 'pe_trace_max': 100.0, 'pe_p0': 1.0}, T)
     law = PredictionErrorLaw(s, np.zeros((1, 4)), np.ones(1), 0.109)
     for _ in range(5000):
         law.step(np.zeros(1), np.zeros(1), np.zeros(1), np.zeros((1, 4)))
@@ -117,7 +117,7 @@ def test_filter_matrices_are_the_exact_zoh_discretization():
 def test_law_identifies_a_simulated_plant_equation_exactly():
     """Plant obeying the controller's model exactly: J theta_ddot = xi + known + beta.F (held xi, 1 kHz)."""
     beta_true, ratio_true, j_nom = np.array([0.3, -2.0, 1.5, -5.0]), 1.4, 0.109
-    s = PredictionErrorSettings(period=T, forgetting=0.0, p0=10.0, p0_inertia_ratio=10.0)
+    s = pe_settings_from_params({'pe_forgetting': 0.0, 'pe_p0': 10.0, 'pe_p0_inertia_ratio': 10.0}, T)
     law = PredictionErrorLaw(s, np.zeros((1, 4)), np.ones(1), j_nom)
     theta, omega, n_sub = 0.2, 0.0, 16
     for k in range(61 * 60):

@@ -82,20 +82,24 @@ PARAM_DEFAULTS: dict[str, Any] = {p.name: p.default for p in PARAMS}
 
 @dataclass(frozen=True)
 class PredictionErrorSettings:
-    """Settings of :class:`PredictionErrorLaw` (SI; see the module docstring)."""
+    """Settings of :class:`PredictionErrorLaw` (SI; see the module docstring).
+
+    No field has a default here: the defaults are those of :data:`PARAMS`, and :func:`settings_from_params`
+    is the one way from parameter values (unset ones taking those defaults) to this class.
+    """
 
     period: float                      # s, T
-    filter_lambda: float = 5.0         # rad/s
-    forgetting: float = 0.03           # 1/s
-    trace_max: float = 100.0
-    p0: float = 20.0                  # (N m)^2, beta block of P0
-    p0_inertia_ratio: float = 0.5     # 1, Lambda entry of P0
-    noise: float = 1.0                 # (N m)^2
-    inertia_ratio_min: float = 0.5
-    inertia_ratio_max: float = 2.0
-    beta_min: tuple[float, ...] = tuple(-basis.BASIS_FUNCTIONS[n].pe_bound for n in basis.PAPER_BASIS)   # N m
-    beta_max: tuple[float, ...] = tuple(basis.BASIS_FUNCTIONS[n].pe_bound for n in basis.PAPER_BASIS)    # N m
-    rms_time: float = 5.0              # s
+    filter_lambda: float               # rad/s, pe_filter_lambda
+    forgetting: float                  # 1/s, pe_forgetting
+    trace_max: float                   # pe_trace_max
+    p0: float                          # (N m)^2, beta block of P0, pe_p0
+    p0_inertia_ratio: float            # 1, Lambda entry of P0, pe_p0_inertia_ratio
+    noise: float                       # (N m)^2, pe_noise
+    inertia_ratio_min: float           # 1, pe_inertia_ratio_min
+    inertia_ratio_max: float           # 1, pe_inertia_ratio_max
+    beta_min: tuple[float, ...]        # N m per unit of F_i, one per basis function, pe_beta_min
+    beta_max: tuple[float, ...]        # N m per unit of F_i, pe_beta_max
+    rms_time: float                    # s, pe_rms_time_s
 
     def validate(self) -> PredictionErrorSettings:
         """Raise ConfigError naming the ROS parameter of the first bad field; return self."""
@@ -140,19 +144,24 @@ def _ros(field: str) -> str:
     return {'period': 'rate_hz', 'rms_time': 'pe_rms_time_s'}.get(field, 'pe_' + field)
 
 
+def default_box(names: Sequence[str]) -> dict[str, list[float]]:
+    """The projection box where pe_beta_min / pe_beta_max are unset: -/+ each basis function's ``pe_bound``
+    (wdm_core.basis; N*m per unit of F_i), one entry per function of ``names``."""
+    bounds = [basis.BASIS_FUNCTIONS[n].pe_bound for n in basis.check_basis(names)]
+    return {'pe_beta_min': [-b for b in bounds], 'pe_beta_max': list(bounds)}
+
+
 def settings_from_params(values: Mapping[str, Any], period: float,
                          names: Sequence[str] = basis.PAPER_BASIS) -> PredictionErrorSettings:
-    """PredictionErrorSettings from parameter values (ROS names, defaults :data:`PARAM_DEFAULTS`); period in s;
-    ``names`` the basis (wdm_core.basis), whose pe_bound gives the box where pe_beta_min/max are unset (None)."""
-    v = {**PARAM_DEFAULTS, **values}
-    bounds = [basis.BASIS_FUNCTIONS[n].pe_bound for n in basis.check_basis(names)]
-    if v['pe_beta_min'] is None:
-        v['pe_beta_min'] = [-b for b in bounds]
-    if v['pe_beta_max'] is None:
-        v['pe_beta_max'] = list(bounds)
-    for key in ('pe_beta_min', 'pe_beta_max'):
-        if not isinstance(v[key], (list, tuple)) or len(v[key]) != len(bounds):
-            raise ConfigError(key, f'must be {len(bounds)} numbers (N m), one per basis function '
+    """PredictionErrorSettings from parameter values (ROS names of :data:`PARAMS`, SI units; a name left out or
+    None takes the default of :data:`PARAMS`, the box :func:`default_box` of ``names``); ``period`` in s.
+    Raises ConfigError naming the parameter of the first bad value."""
+    v = {**PARAM_DEFAULTS, **{k: x for k, x in values.items() if x is not None}}
+    for key, default in default_box(names).items():
+        if v[key] is None:
+            v[key] = default
+        if not isinstance(v[key], (list, tuple)) or len(v[key]) != len(default):
+            raise ConfigError(key, f'must be {len(default)} numbers (N m), one per basis function '
                               f'({", ".join(names)}), got {v[key]!r}')
     try:
         s = PredictionErrorSettings(

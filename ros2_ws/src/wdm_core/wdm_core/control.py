@@ -518,22 +518,17 @@ def _make_controller(self: Any) -> AdaptiveController:
 
 
 def _pe(self: Any) -> adaptation.PredictionErrorSettings:
-    """The prediction-error law's settings (period = 1/rate_hz s)."""
-    return adaptation.PredictionErrorSettings(
-        period=self.period, filter_lambda=self.pe_filter_lambda, forgetting=self.pe_forgetting,
-        trace_max=self.pe_trace_max, p0=self.pe_p0, p0_inertia_ratio=self.pe_p0_inertia_ratio,
-        noise=self.pe_noise, inertia_ratio_min=self.pe_inertia_ratio_min,
-        inertia_ratio_max=self.pe_inertia_ratio_max, beta_min=self.pe_beta_min, beta_max=self.pe_beta_max,
-        rms_time=self.pe_rms_time_s)
+    """The prediction-error law's settings (period = 1/rate_hz s), from this configuration's pe_* values."""
+    return adaptation.settings_from_params({p.name: getattr(self, p.name) for p in adaptation.PARAMS
+                                            if p.name != 'adaptation_law'}, self.period, self.basis)
 
 
 def per_basis_defaults(names: Sequence[str]) -> dict[str, list[float]]:
     """Defaults of the parameters with one value per basis function (names from wdm_core.basis): beta_initial
-    0 (N*m per unit of F_i), gain_weights 1, the prediction-error box pe_beta_min/max -/+ each function's
-    ``pe_bound`` (N*m per unit of F_i)."""
-    rows = [basis.BASIS_FUNCTIONS[n] for n in basis.check_basis(names)]
-    return {'beta_initial': [0.0] * len(rows), 'gain_weights': [1.0] * len(rows),
-            'pe_beta_min': [-r.pe_bound for r in rows], 'pe_beta_max': [r.pe_bound for r in rows]}
+    0 (N*m per unit of F_i), gain_weights 1, the prediction-error box pe_beta_min/max
+    (wdm_core.adaptation.default_box)."""
+    n = len(basis.check_basis(names))
+    return {'beta_initial': [0.0] * n, 'gain_weights': [1.0] * n, **adaptation.default_box(names)}
 
 
 def _derive_per_basis(values: dict[str, Any]) -> None:
