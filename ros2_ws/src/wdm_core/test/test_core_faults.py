@@ -14,11 +14,10 @@ from wdm_core.input_guard import (
     HOLD_SOURCE_FAULT,
     HOLD_STALE,
     HOLD_STEP_ERROR,
-    GuardConfig,
     InputGuard,
     guard_config_from_params,
 )
-from wdm_core.resume import PHASE_HOLD, PHASE_RAMP, PHASE_RUN, FaultResume, ResumeConfig
+from wdm_core.resume import PHASE_HOLD, PHASE_RAMP, PHASE_RUN, FaultResume, resume_config_from_params
 
 pytestmark = pytest.mark.faults
 T = 1.0 / 61.03
@@ -26,7 +25,7 @@ DEG = math.radians(1.0)
 
 
 def guard():
-    return InputGuard(GuardConfig(stale_age=3 * T, min_dt=0.5 * T))
+    return InputGuard(guard_config_from_params({}, T, 3.0))
 
 
 @pytest.mark.parametrize('theta', [math.nan, math.inf, -math.inf, 1e300, -1e300, math.radians(95.0)])
@@ -98,7 +97,8 @@ def run(fr, t0, n, theta=lambda t: math.radians(15.0)):
 
 def test_hold_freezes_adaptation_rolls_back_and_resumes_with_a_ramp():
     ctl = controller()
-    fr = FaultResume(ctl, ResumeConfig(resume_samples=10, ramp_s=1.0, rollback_s=0.5, period=T))
+    fr = FaultResume(ctl, resume_config_from_params(
+        {'resume_samples': 10, 'resume_ramp_s': 1.0, 'fault_rollback_s': 0.5}, T))
     outs = run(fr, 0.0, 300, theta=lambda t: math.radians(12.0))     # the arm stuck at 12 deg: it adapts
     assert all(o.result is not None for o in outs) and ctl.adapting
     # a transient the source flags late: 25 more steps (0.41 s) of it wind the estimates further
@@ -127,7 +127,8 @@ def test_hold_freezes_adaptation_rolls_back_and_resumes_with_a_ramp():
 
 def test_a_bad_sample_during_recovery_restarts_the_count_and_operator_choice_is_kept():
     ctl = controller()
-    fr = FaultResume(ctl, ResumeConfig(resume_samples=5, ramp_s=0.0, rollback_s=0.1, period=T))
+    fr = FaultResume(ctl, resume_config_from_params(
+        {'resume_samples': 5, 'resume_ramp_s': 0.0, 'fault_rollback_s': 0.1}, T))
     run(fr, 0.0, 10)
     fr.hold(10 * T, HOLD_SOURCE_FAULT)
     fr.set_adapting(False)                    # the operator switches adaptation off during the hold
@@ -140,7 +141,8 @@ def test_a_bad_sample_during_recovery_restarts_the_count_and_operator_choice_is_
 
 def test_a_brief_stale_gap_carries_on_and_a_long_one_is_a_fault():
     ctl = controller()
-    fr = FaultResume(ctl, ResumeConfig(resume_samples=10, ramp_s=1.0, rollback_s=0.5, period=T, brief_gap_s=0.25))
+    fr = FaultResume(ctl, resume_config_from_params({'resume_samples': 10, 'resume_ramp_s': 1.0, 'fault_rollback_s': 0.5,
+                                                  'brief_gap_s': 0.25}, T))
     outs = run(fr, 0.0, 300, theta=lambda t: math.radians(12.0))
     beta = list(ctl.beta)
     for k in range(6):                                     # 0.1 s without a fresh sample (a stalled process)
@@ -164,7 +166,7 @@ def test_a_brief_stale_gap_carries_on_and_a_long_one_is_a_fault():
 
 def test_a_step_error_is_a_hold_and_never_leaves_nan_estimates():
     ctl = controller()
-    fr = FaultResume(ctl, ResumeConfig(period=T))
+    fr = FaultResume(ctl, resume_config_from_params({}, T))
     run(fr, 0.0, 50)
     good = list(ctl.beta)
     ctl.beta = [math.nan] * 4                 # as if an update had gone wrong
@@ -175,7 +177,7 @@ def test_a_step_error_is_a_hold_and_never_leaves_nan_estimates():
 
 def test_before_the_first_step_nothing_is_a_fault():
     ctl = controller()
-    fr = FaultResume(ctl, ResumeConfig(period=T))
+    fr = FaultResume(ctl, resume_config_from_params({}, T))
     assert fr.hold(math.nan, HOLD_NO_SAMPLE).result is None
     assert fr.step(0.0, math.radians(15.0), True).phase == PHASE_RUN     # no resume ramp at start-up
 

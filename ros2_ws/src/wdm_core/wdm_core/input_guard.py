@@ -68,14 +68,17 @@ GUARD_PARAM_DEFAULTS: dict[str, Any] = {p.name: p.default for p in PARAMS}
 
 @dataclass(frozen=True)
 class GuardConfig:
-    """Input guard settings: angles rad, rate rad/s, times s."""
+    """Input guard settings: angles rad, rate rad/s, times s.
 
-    theta_min: float = math.radians(-90.0)
-    theta_max: float = math.radians(90.0)
-    max_rate: float = math.radians(1000.0)
-    stale_age: float = 3.0 / 61.03         # s; older (on either clock) = stale
-    max_future: float = 0.1                # s
-    min_dt: float = 0.5 / 61.03            # s; floor of the time between samples in the jump test
+    No defaults here: they are those of :data:`PARAMS`, taken by :func:`guard_config_from_params`.
+    """
+
+    theta_min: float         # rad, theta_min_deg
+    theta_max: float         # rad, theta_max_deg
+    max_rate: float          # rad/s, max_theta_rate_deg_s
+    stale_age: float         # s; older (on either clock) = stale; stale_periods / rate_hz
+    max_future: float        # s, max_future_s
+    min_dt: float            # s; floor of the time between samples in the jump test (half a period)
 
     def validate(self) -> None:
         """Raise ConfigError naming the first invalid field (ROS parameter names)."""

@@ -41,13 +41,16 @@ PHASE_RAMP = 2
 
 @dataclass(frozen=True)
 class ResumeConfig:
-    """resume_samples (count), ramp_s (s), rollback_s (s), period (s, the control period)."""
+    """resume_samples (count), ramp_s (s), rollback_s (s), period (s, the control period), brief_gap_s (s).
 
-    resume_samples: int = 10
-    ramp_s: float = 1.5
-    rollback_s: float = 3.0
-    period: float = 1.0 / 61.03
-    brief_gap_s: float = 0.25
+    No defaults here: they are those of wdm_core.input_guard.PARAMS, taken by :func:`resume_config_from_params`.
+    """
+
+    resume_samples: int      # resume_samples
+    ramp_s: float            # s, resume_ramp_s
+    rollback_s: float        # s, fault_rollback_s
+    period: float            # s, 1/rate_hz
+    brief_gap_s: float       # s, brief_gap_s
 
     def validate(self) -> None:
         if not (isinstance(self.resume_samples, int) and 5 <= self.resume_samples <= 100000):
