@@ -141,8 +141,8 @@ def test_a_bad_sample_during_recovery_restarts_the_count_and_operator_choice_is_
 
 def test_a_brief_stale_gap_carries_on_and_a_long_one_is_a_fault():
     ctl = controller()
-    fr = FaultResume(ctl, resume_config_from_params({'resume_samples': 10, 'resume_ramp_s': 1.0, 'fault_rollback_s': 0.5,
-                                                  'brief_gap_s': 0.25}, T))
+    fr = FaultResume(ctl, resume_config_from_params(
+        {'resume_samples': 10, 'resume_ramp_s': 1.0, 'fault_rollback_s': 0.5, 'brief_gap_s': 0.25}, T))
     outs = run(fr, 0.0, 300, theta=lambda t: math.radians(12.0))
     beta = list(ctl.beta)
     for k in range(6):                                     # 0.1 s without a fresh sample (a stalled process)
