@@ -92,6 +92,7 @@ def test_a_peer_that_dies_while_waiting_is_reported(tmp_path, env):
     with Supervisor(tmp_path / 'again', env) as sup:     # a process stopped by the supervisor is no failure
         first = sup.start_cmd('first', ['sleep', '60'])
         assert sup.stop(first) == -signal.SIGINT
+        assert sup.stop(first) == -signal.SIGINT and first.stopped      # again: the same code, no signal
         short = sup.start_cmd('second', [sys.executable, '-c', 'pass'], expect_exit=True)
         assert sup.wait_exit(short, timeout=30) == 0
     with pytest.raises(FileNotFoundError, match='build it'):

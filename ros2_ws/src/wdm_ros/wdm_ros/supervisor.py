@@ -153,7 +153,10 @@ class Proc:
         return self.poll() is None
 
     def reap(self) -> None:
-        """Kill what is left of its process group, then collect the exit status."""
+        """Kill what is left of its process group, then collect the exit status (once: after that its
+        pid, the group id, may belong to another process)."""
+        if self.stopped:
+            return
         if self.on_reap is not None:
             self.on_reap()
             self.on_reap = None
