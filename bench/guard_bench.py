@@ -16,7 +16,6 @@ import math
 import os
 import signal
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -27,10 +26,11 @@ from rclpy.executors import SingleThreadedExecutor
 
 from wdm_msgs.msg import WingCommand
 from wdm_ros import topics
+from wdm_ros.supervisor import Supervisor
 
-# the emulator/process helpers of wdm_hw_bridge's tests (test code, not in the package)
+# the emulator helper of wdm_hw_bridge's tests (test code, not in the package)
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'ros2_ws' / 'src' / 'wdm_hw_bridge' / 'test'))
-from hw_harness import child_env, executable, pick_domain_id, start_emulator, stop  # noqa: E402
+from hw_harness import start_emulator  # noqa: E402
 
 SAFE_US = 1500.0                 # hw_bridge defaults: servo_neutral_us at safe_phi_deg 0
 US_PER_RAD = 636.62
@@ -38,9 +38,9 @@ PHI_CMD = math.radians(20.0)     # the issue's case: 1722 us
 TARGET_S = 0.25
 
 
-def bridge_cmd(info, *extra):
-    """hw_bridge on the emulated sysfs tree, active at start, commands accepted without zeroing."""
-    return [executable('hw_bridge'), '--ros-args', '-p', 'backend:=sysfs', '-p', f'sysfs_root:={info["sysfs_root"]}',
+def bridge_args(info, *extra):
+    """hw_bridge's arguments on the emulated sysfs tree: active at start, commands accepted without zeroing."""
+    return ['--ros-args', '-p', 'backend:=sysfs', '-p', f'sysfs_root:={info["sysfs_root"]}',
             # encoder checks relaxed: this shared machine stalls the Python emulator for 0.5 s at times,
             # and a latched stale-data fault would stop the bridge following the command
             '-p', 'max_pitch_rate_deg_s:=3000.0', '-p', 'encoder_stale_s:=2.0', '-p', 'link_timeout_s:=2.0',
@@ -98,18 +98,17 @@ def commanded_ns(phi=PHI_CMD):
     return str(int(round((SAFE_US + US_PER_RAD * phi) * 1000.0)))
 
 
-def measure_kill(info, env, commander, log_path, timeout_s=5.0, group=False):
-    """Start a bridge, bring the PWM to the commanded pulse, kill -9 it (``group``: its whole process
-    group, as a terminal or a service manager would); return (s to duty_cycle = safe, s to enable = 0),
-    both None when not reached within ``timeout_s``."""
-    with open(log_path, 'w') as log:
-        bridge = subprocess.Popen(bridge_cmd(info), stdout=log, stderr=subprocess.STDOUT, env=env,
-                                  start_new_session=group)
+def measure_kill(sup, info, commander, name, timeout_s=5.0, group=False):
+    """Start a bridge (supervisor ``sup``, process ``name``: log ``<sup.log_dir>/<name>.log``), bring the PWM
+    to the commanded pulse, kill -9 it (``group``: its whole process group, as a terminal or a service
+    manager would; else the bridge alone); return (s to duty_cycle = safe, s to enable = 0), both None when
+    not reached within ``timeout_s``."""
+    bridge = sup.start(name, 'wdm_hw_bridge', 'hw_bridge', bridge_args(info))
     try:
         at_cmd = commander.until(lambda: read_pwm(info, 'duty_cycle') == commanded_ns()
                                  and read_pwm(info, 'enable') == '1', 30.0)
         if not at_cmd:
-            raise RuntimeError(f'the bridge never followed the command; see {log_path}')
+            raise RuntimeError(f'the bridge never followed the command; see {bridge.log}')
         time.sleep(0.05)
         safe_ns = str(int(round(SAFE_US * 1000.0)))
         t0 = time.monotonic()
@@ -127,14 +126,11 @@ def measure_kill(info, env, commander, log_path, timeout_s=5.0, group=False):
             if t_safe is not None and read_pwm(info, 'enable') == '0':
                 t_off = now
             time.sleep(0.0002)
-        bridge.wait()
         if os.environ.get('WDM_GUARD_TRACE'):
-            print(f'    kill at monotonic {t0:.6f}, bridge reaped after {t_gone}', flush=True)
+            print(f'    kill at monotonic {t0:.6f}, bridge exited after {t_gone}', flush=True)
         return t_safe, t_off
     finally:
-        if bridge.poll() is None:
-            bridge.kill()
-            bridge.wait()
+        sup.stop(bridge)          # reaped (SIGKILL to what is left of its group; the guard has its own session)
 
 
 def main(argv=None) -> int:
@@ -142,17 +138,19 @@ def main(argv=None) -> int:
     ap.add_argument('--kills', type=int, default=10)
     ap.add_argument('--json', help='write the results here')
     args = ap.parse_args(argv)
-    domain = pick_domain_id() if not os.environ.get('ROS_DOMAIN_ID') else int(os.environ['ROS_DOMAIN_ID'])
-    env = child_env(domain)
+    if not os.environ.get('ROS_DOMAIN_ID'):
+        print('guard_bench: export ROS_DOMAIN_ID first (a domain of your own)', file=sys.stderr)
+        return 2
     work = tempfile.mkdtemp(prefix='wdm_guard_bench_', dir=tree_parent())
+    sup = Supervisor(work, dict(os.environ, PYTHONUNBUFFERED='1'))
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    emu, info = start_emulator('sysfs', work, env)
+    rclpy.init(context=ctx, domain_id=sup.domain_id)
+    _, info = start_emulator(sup, 'sysfs', work)
     commander = Commander(ctx)
     results = []
     try:
         for k in range(args.kills):
-            t_safe, t_off = measure_kill(info, env, commander, os.path.join(work, f'bridge_{k}.log'))
+            t_safe, t_off = measure_kill(sup, info, commander, f'bridge_{k}')
             results.append({'safe_s': t_safe, 'off_s': t_off})
             print(f'  kill {k + 1:2d}: safe pulse after {1e3 * t_safe:6.1f} ms, output off after '
                   f'{1e3 * t_off:6.1f} ms' if t_safe is not None and t_off is not None else
@@ -160,7 +158,7 @@ def main(argv=None) -> int:
     finally:
         commander.close()
         rclpy.shutdown(context=ctx)
-        stop(emu)
+        sup.close()
     safe = [r['safe_s'] for r in results if r['safe_s'] is not None]
     off = [r['off_s'] for r in results if r['off_s'] is not None]
     ok = len(safe) == len(results) and bool(safe) and max(safe) < TARGET_S

@@ -1,5 +1,6 @@
 """Test harness of the wdm_hw_bridge tests (test code, not shipped in the package): a device emulator (real
-pty / real directory tree) in a background thread, the emulator and node processes, their environment."""
+pty / real directory tree) in a background thread; the emulator process started by wdm_ros.supervisor (which
+starts, waits for and stops every process of these tests), its state and control files."""
 
 import threading
 import time
@@ -63,70 +64,21 @@ def faults():
     return Faults(seed=3)
 
 
-# ---------------------------------------------------------------- processes (integration tests, demos)
+# ------------------------------------------------ processes (integration tests): by wdm_ros.supervisor
 
-def executable(name, package='wdm_hw_bridge'):
-    """Path of an installed console script: <prefix>/lib/<package>/<name>."""
-    import os
-
-    from ament_index_python.packages import get_package_prefix
-    path = os.path.join(get_package_prefix(package), 'lib', package, name)
-    if not os.path.exists(path):
-        raise FileNotFoundError(f'{path} missing: build {package} with colcon first')
-    return path
-
-
-def pick_domain_id():
-    """WDM_TEST_DOMAIN_ID if set, else a random id in 100..200 (team convention)."""
-    import os
-    import random
-    value = os.environ.get('WDM_TEST_DOMAIN_ID')
-    return int(value) if value else random.randint(100, 200)
-
-
-def child_env(domain_id):
-    import os
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED='1')
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    return env
-
-
-def start_emulator(mode, root, env, extra=(), timeout=20.0):
-    """Start the ``emulator`` executable; return (Popen, info dict from <root>/emulator.json)."""
+def start_emulator(sup, mode, root, extra=(), timeout=20.0, name='emulator'):
+    """Start wdm_hw_bridge's ``emulator`` in the supervisor ``sup`` (the ``nodes`` fixture or one of the
+    test's own); it is ready when it has written ``<root>/emulator.json`` (a device, not a ROS node).
+    Return (its wdm_ros.supervisor.Proc, that file's contents as a dict)."""
     import json
-    import os
-    import subprocess
-    info_path = os.path.join(root, 'emulator.json')
-    log = open(os.path.join(root, 'emulator.log'), 'w')
-    proc = subprocess.Popen([executable('emulator'), '--mode', mode, '--root', root, *extra],
-                            stdout=log, stderr=subprocess.STDOUT, env=env)
-    t_end = time.monotonic() + timeout
-    while not os.path.exists(info_path):
-        if proc.poll() is not None or time.monotonic() > t_end:
-            proc.kill()
-            raise RuntimeError(f'emulator did not start: {open(log.name).read()}')
-        time.sleep(0.05)
-    with open(info_path) as fh:
-        return proc, json.load(fh)
+    from pathlib import Path
 
-
-def realtime_permitted(priority=20):
-    """True if this process may start children at SCHED_FIFO ``priority`` (root or an rtprio limit)."""
-    import os
-    import resource
-    if not hasattr(os, 'sched_setscheduler'):
-        return False
-    return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] >= priority
-
-
-def fifo(priority):
-    """A Popen ``preexec_fn`` that runs the child at SCHED_FIFO ``priority`` (1..99): the rig's real-time
-    processes ahead of the host's other work, as a rig computer runs them (ros2_control's thread_priority)."""
-    import os
-
-    def preexec():
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    return preexec
+    from wdm_ros.supervisor import FileExists
+    info_path = Path(root) / 'emulator.json'
+    info_path.unlink(missing_ok=True)
+    proc = sup.start(name, 'wdm_hw_bridge', 'emulator', ['--mode', mode, '--root', str(root), *extra],
+                     ready=FileExists(info_path), timeout=timeout)
+    return proc, json.loads(info_path.read_text())
 
 
 def read_state(info):
@@ -143,17 +95,3 @@ def request_fault(info, line):
     """Ask the running emulator for a fault (see faults.py), e.g. 'freeze 1.0'."""
     with open(info['ctl'], 'a') as fh:
         fh.write(line + '\n')
-
-
-def stop(proc, timeout=10.0):
-    """SIGINT, wait, then kill; return the exit code."""
-    import signal
-    import subprocess
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return proc.returncode
