@@ -2,18 +2,19 @@
 
 Lifecycle transitions, the services, the watchdog, e-stop, encoder faults seen from
 ROS, /diagnostics, invalid configuration, and SIGINT while active.  The servo is
-observed at the device (the emulator's state file: the pulse it receives).
+observed at the device (the emulator's state file: the pulse it receives).  The processes
+are started and stopped by the ``nodes`` fixture (wdm_ros.supervisor).
 """
 
 import math
 import os
-import subprocess
 import time
 
 import pytest
 import rclpy
+from ament_index_python.packages import get_package_share_directory
 from diagnostic_msgs.msg import DiagnosticArray
-from hw_harness import child_env, executable, pick_domain_id, read_state, request_fault, start_emulator, stop
+from hw_harness import read_state, request_fault, start_emulator
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.executors import SingleThreadedExecutor
@@ -22,17 +23,17 @@ from std_srvs.srv import Trigger
 from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
+from wdm_ros.supervisor import InGraph
 
 DEG = math.pi / 180.0
 NEUTRAL = 1500.0
 US_PER_RAD = 636.62
-DOMAIN = pick_domain_id()
 
 
-@pytest.fixture(scope='module')
-def ros():
-    ctx = rclpy.Context()            # our own context: independent of other packages' tests
-    rclpy.init(context=ctx, domain_id=DOMAIN)
+@pytest.fixture
+def ros(nodes):
+    ctx = rclpy.Context()            # our own context (independent of other tests), on the nodes' domain
+    rclpy.init(context=ctx, domain_id=nodes.domain_id)
     yield ctx
     rclpy.shutdown(context=ctx)
 
@@ -103,36 +104,31 @@ class Probe:
 
 
 @pytest.fixture
-def rig(tmp_path, ros):
-    procs = []
+def rig(tmp_path, ros, nodes):
+    """start(mode, emu_args, params) -> (emulator info, bridge Proc): the emulator (ready: its emulator.json),
+    then hw_bridge (ready: in the graph; it does not announce); both stopped by ``nodes`` after the test."""
     probe = Probe(ros)
-    env = child_env(DOMAIN)
 
     def start(mode='serial', emu_args=(), params=()):
-        emu, info = start_emulator(mode, str(tmp_path), env, emu_args)
-        procs.append(emu)
+        _, info = start_emulator(nodes, mode, tmp_path, emu_args)
         dev = ['-p', f'serial_port:={info["serial_port"]}'] if mode == 'serial' else \
             ['-p', 'backend:=sysfs', '-p', f'sysfs_root:={info["sysfs_root"]}',
              '-p', 'max_pitch_rate_deg_s:=3000.0']       # an emulator stall looks like a jump otherwise
-        log = open(tmp_path / 'bridge.log', 'w')
         # 0.5 s stale limit: the Python emulator can stall > 0.1 s when processes start on this machine
-        bridge = subprocess.Popen([executable('hw_bridge'), '--ros-args', *dev, '-p', 'encoder_stale_s:=0.5',
-                                   '-p', 'link_timeout_s:=1.0', '-p', 'board_failsafe_timeout_s:=1.0', *params],
-                                  stdout=log, stderr=subprocess.STDOUT, env=env)
-        procs.append(bridge)
+        bridge = nodes.start('bridge', 'wdm_hw_bridge', 'hw_bridge',
+                             ['--ros-args', *dev, '-p', 'encoder_stale_s:=0.5', '-p', 'link_timeout_s:=1.0',
+                              '-p', 'board_failsafe_timeout_s:=1.0', *params], ready=InGraph('hw_bridge'))
         return info, bridge
 
     yield start, probe
     probe.close()
-    for proc in reversed(procs):
-        stop(proc)
 
 
 def pulse_of(phi):
     return NEUTRAL + US_PER_RAD * phi
 
 
-def test_lifecycle_watchdog_estop_and_release(rig):
+def test_lifecycle_watchdog_estop_and_release(rig, nodes):
     start, probe = rig
     info, bridge = start('serial')
     assert probe.state() == 'unconfigured'
@@ -205,7 +201,7 @@ def test_lifecycle_watchdog_estop_and_release(rig):
     probe.enc.clear()
     probe.spin(0.3)
     assert probe.enc == []
-    assert stop(bridge) == 0
+    assert nodes.stop(bridge) == 0
 
 
 def test_require_zero_and_encoder_fault_from_ros(rig):
@@ -237,7 +233,7 @@ def test_require_zero_and_encoder_fault_from_ros(rig):
     assert read_state(info)['pulse_us'] == NEUTRAL
 
 
-def test_sysfs_frozen_encoder_and_sigint_release(rig):
+def test_sysfs_frozen_encoder_and_sigint_release(rig, nodes):
     start, probe = rig
     info, bridge = start('sysfs', emu_args=['--wing'],
                          params=['-p', 'autostart:=true', '-p', 'require_zero:=false',
@@ -272,7 +268,7 @@ def test_sysfs_frozen_encoder_and_sigint_release(rig):
     assert probe.call('reset_estop', Trigger.Request()).success
     assert probe.until(lambda: duty() != 1500000, 3.0, phi=wave)
     # SIGINT while active: safe pulse, held, then disabled, exit 0
-    assert stop(bridge) == 0
+    assert nodes.stop(bridge) == 0
     time.sleep(0.2)
     log = read_state(info)['pulse_log']
     assert log[-1][1] is None and log[-2][1] == NEUTRAL            # safe pulse, then released
@@ -280,7 +276,7 @@ def test_sysfs_frozen_encoder_and_sigint_release(rig):
     assert not os.path.exists(duty_file)                                # and the channel unexported
 
 
-def test_error_transition_drives_safe_releases_and_closes(rig, tmp_path):
+def test_error_transition_drives_safe_releases_and_closes(rig, nodes):
     """The encoder device goes away while active: deactivate fails with ERROR, on_error holds the servo
     safe for safe_hold_s, switches the pulses off and closes the devices; the node ends unconfigured."""
     start, probe = rig
@@ -314,27 +310,24 @@ def test_error_transition_drives_safe_releases_and_closes(rig, tmp_path):
     assert not os.path.exists(duty_file)                     # devices closed: the PWM channel unexported
     probe.spin(0.5, phi=10 * DEG)                            # commands no longer reach the servo
     assert read_state(info)['pulse_us'] is None
-    assert stop(bridge) == 0
-    text = (tmp_path / 'bridge.log').read_text()
+    assert nodes.stop(bridge) == 0
+    text = bridge.log.read_text()
     assert 'deactivate failed, encoder device: counter read failed' in text
     assert 'error processing (from active): servo safe, released, devices closed' in text
 
 
-def test_invalid_configuration_refuses_to_start(tmp_path, ros):
-    env = child_env(DOMAIN)
-    out = subprocess.run([executable('hw_bridge'), '--ros-args', '-p', 'servo_min_us:=1600.0',
-                          '-p', 'servo_neutral_us:=1500.0'], env=env, capture_output=True, text=True, timeout=30)
-    assert out.returncode == 2
-    assert 'servo_neutral_us' in out.stderr
-    out = subprocess.run([executable('hw_bridge'), '--ros-args', '-p', "backend:=can"],
-                         env=env, capture_output=True, text=True, timeout=30)
-    assert out.returncode == 2 and "'backend'" in out.stderr
+def test_invalid_configuration_refuses_to_start(nodes):
+    bad = nodes.start('bad_neutral', 'wdm_hw_bridge', 'hw_bridge',
+                      ['--ros-args', '-p', 'servo_min_us:=1600.0', '-p', 'servo_neutral_us:=1500.0'])
+    assert nodes.wait_exit(bad, timeout=30, watch_others=False) == 2
+    assert 'servo_neutral_us' in bad.tail()
+    bad = nodes.start('bad_backend', 'wdm_hw_bridge', 'hw_bridge', ['--ros-args', '-p', 'backend:=can'])
+    assert nodes.wait_exit(bad, timeout=30, watch_others=False) == 2 and "'backend'" in bad.tail()
 
 
-def test_configure_fails_cleanly_without_the_device(tmp_path, ros):
-    env = child_env(DOMAIN)
-    bridge = subprocess.Popen([executable('hw_bridge'), '--ros-args', '-p', f'serial_port:={tmp_path}/none'],
-                              env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+def test_configure_fails_cleanly_without_the_device(tmp_path, ros, nodes):
+    bridge = nodes.start('bridge', 'wdm_hw_bridge', 'hw_bridge', ['--ros-args', '-p', f'serial_port:={tmp_path}/none'],
+                         ready=InGraph('hw_bridge'))
     probe = Probe(ros)
     try:
         assert probe.state() == 'unconfigured'
@@ -342,31 +335,35 @@ def test_configure_fails_cleanly_without_the_device(tmp_path, ros):
         assert probe.state() == 'unconfigured'
     finally:
         probe.close()
-        assert stop(bridge) == 0
-    assert 'serial_port' in bridge.stdout.read()
+        assert nodes.stop(bridge) == 0
+    assert 'serial_port' in bridge.log.read_text()
 
 
-def test_run_emulated_script_and_ctl(tmp_path, ros):
+def test_run_emulated_script_and_ctl(tmp_path, ros, nodes):
     """The shell path experiment.sh uses: run_emulated.sh --detach, hw_bridge_ctl, run_emulated.sh stop."""
-    env = child_env(DOMAIN)
-    script = os.path.join(os.path.dirname(executable('hw_bridge')), '..', '..', 'share', 'wdm_hw_bridge',
-                          'scripts', 'run_emulated.sh')
+    script = os.path.join(get_package_share_directory('wdm_hw_bridge'), 'scripts', 'run_emulated.sh')
     root = str(tmp_path / 'emu')
-    out = subprocess.run(['bash', script, 'serial', '--root', root, '--detach'], env=env, capture_output=True,
-                         text=True, timeout=60)
+
+    def one_shot(name, cmd, timeout):
+        """Run ``cmd`` (a command, or hw_bridge_ctl's arguments) in ``nodes`` to its end: (exit code,
+        its output: stdout and stderr)."""
+        proc = nodes.start_cmd(name, cmd, expect_exit=True) if cmd[0] == 'bash' else \
+            nodes.start(name, 'wdm_hw_bridge', 'hw_bridge_ctl', cmd, expect_exit=True)
+        return nodes.wait_exit(proc, timeout), proc.log.read_text()
+
+    code, out = one_shot('run_emulated', ['bash', script, 'serial', '--root', root, '--detach'], 60)
     try:
-        assert out.returncode == 0, out.stderr
-        assert 'run_emulated: ready mode=serial' in out.stdout
-        ctl = executable('hw_bridge_ctl')
-        state = subprocess.run([ctl, 'state'], env=env, capture_output=True, text=True, timeout=30)
-        assert state.stdout.strip() == 'active'
+        assert code == 0, out
+        assert 'run_emulated: ready mode=serial' in out
+        code, state = one_shot('ctl_state', ['state'], 30)
+        assert state.strip() == 'active'
         info = {'state': os.path.join(root, 'state.json')}
         assert read_state(info)['pulse_us'] == NEUTRAL                      # active, no commands: neutral
-        estop = subprocess.run([ctl, 'estop'], env=env, capture_output=True, text=True, timeout=30)
-        assert estop.returncode == 0 and 'e-stop latched' in estop.stdout
+        code, estop = one_shot('ctl_estop', ['estop'], 30)
+        assert code == 0 and 'e-stop latched' in estop
     finally:
-        stopped = subprocess.run(['bash', script, 'stop', root], env=env, capture_output=True, text=True, timeout=60)
-    assert stopped.returncode == 0, stopped.stderr
+        stopped, out = one_shot('run_emulated_stop', ['bash', script, 'stop', root], 60)
+    assert stopped == 0, out
     time.sleep(0.2)
     log = read_state(info)['pulse_log']
     assert log[-1][1] is None and log[-2][1] == NEUTRAL                    # released through neutral
