@@ -1,15 +1,15 @@
 """The whole loop in real time: emulated rig (serial board on a pty, the core's plant with the
 delta wing) -> hw_bridge -> adaptive_controller (timer trigger, delta_adaptive) -> hw_bridge ->
 emulated rig, for one maneuver of the paper (16.7 s).  The tracking error through the bridge is
-compared with the headless lockstep batch run of the same experiment (wdm_core.batch)."""
+compared with the headless lockstep batch run of the same experiment (wdm_core.batch).  The processes
+are started and stopped by the ``nodes`` fixture (wdm_ros.supervisor)."""
 
 import math
-import subprocess
 import time
 
 import pytest
 import rclpy
-from hw_harness import child_env, executable, pick_domain_id, read_state, start_emulator, stop
+from hw_harness import read_state, start_emulator
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from rclpy.executors import SingleThreadedExecutor
@@ -17,12 +17,13 @@ from rclpy.executors import SingleThreadedExecutor
 from wdm_msgs.msg import ControllerState
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
+from wdm_ros.supervisor import Announced, InGraph, find_executable
 
 PERIOD = 16.7          # s, one maneuver
 WINDOW = (4.0, PERIOD)  # s of controller time: after the initial hold's transient
 
 try:
-    CONTROLLER = executable('adaptive_controller', 'wdm_controller')
+    CONTROLLER = find_executable('wdm_controller', 'adaptive_controller')
     from wdm_experiments import catalog
 
     from wdm_core import batch
@@ -48,13 +49,12 @@ def batch_reference():
 STALE_S = 0.5    # the bridge's encoder_stale_s here (the Python emulator can stall on this shared machine)
 
 
-def run_loop(root):
-    """Emulator + bridge + controller for one maneuver; return (ControllerState list, emulator state)."""
-    domain = pick_domain_id()
-    env = child_env(domain)
-    procs = []
+def run_loop(nodes, root):
+    """Emulator + bridge + controller (in ``nodes``, named after ``root``'s last part) for one maneuver;
+    return (ControllerState list, emulator state, the bridge's log)."""
+    tag = root.name
     ctx = rclpy.Context()            # our own context: independent of other packages' tests
-    rclpy.init(context=ctx, domain_id=domain)
+    rclpy.init(context=ctx, domain_id=nodes.domain_id)
     node = rclpy.create_node('hw_loop_probe', context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
@@ -68,18 +68,18 @@ def run_loop(root):
         ex.spin_until_future_complete(fut, timeout_sec=10.0)
         return fut.result()
 
+    procs = []
     try:
-        emu, info = start_emulator('serial', str(root), env, ['--plant', 'experiment', '--test-model',
-                                                                'delta_wing', '--theta0-deg', '15.0'])
+        emu, info = start_emulator(nodes, 'serial', root, ['--plant', 'experiment', '--test-model', 'delta_wing',
+                                                           '--theta0-deg', '15.0'], name=f'{tag}_emulator')
         procs.append(emu)
-        procs.append(subprocess.Popen([executable('hw_bridge'), '--ros-args', '-p',
-                                       f'serial_port:={info["serial_port"]}', '-p', f'encoder_stale_s:={STALE_S}',
-                                       '-p', 'link_timeout_s:=1.0'],
-                                      env=env, stdout=open(root / 'bridge.log', 'w'), stderr=subprocess.STDOUT))
-        procs.append(subprocess.Popen([CONTROLLER, '--ros-args', '--params-file', CONFIGS[1], '--params-file',
-                                       CONFIGS[2], '-p', 'trigger:=timer', '-p', 'use_sim_time:=false'],
-                                      env=env, stdout=open(root / 'controller.log', 'w'),
-                                      stderr=subprocess.STDOUT))
+        procs.append(nodes.start(f'{tag}_bridge', 'wdm_hw_bridge', 'hw_bridge',
+                                 ['--ros-args', '-p', f'serial_port:={info["serial_port"]}',
+                                  '-p', f'encoder_stale_s:={STALE_S}', '-p', 'link_timeout_s:=1.0'],
+                                 ready=InGraph('hw_bridge')))
+        procs.append(nodes.start(f'{tag}_controller', 'wdm_controller', 'adaptive_controller',
+                                 ['--ros-args', '--params-file', CONFIGS[1], '--params-file', CONFIGS[2],
+                                  '-p', 'trigger:=timer', '-p', 'use_sim_time:=false'], ready=Announced()))
         req = ChangeState.Request()
         req.transition.id = Transition.TRANSITION_CONFIGURE
         assert call(ChangeState, 'change_state', req).success
@@ -87,7 +87,7 @@ def run_loop(root):
         assert call(SetZero, 'set_zero', SetZero.Request(reference_angle=math.radians(incl))).success
         req.transition.id = Transition.TRANSITION_ACTIVATE
         assert call(ChangeState, 'change_state', req).success
-        t_end = time.monotonic() + 15.0                  # the controller may still be starting
+        t_end = time.monotonic() + 15.0                  # its first control step on fresh samples
         while time.monotonic() < t_end and not any(not math.isnan(s.xi) for s in states):
             ex.spin_once(timeout_sec=0.01)
         t_end = time.monotonic() + PERIOD + 3.0
@@ -97,12 +97,12 @@ def run_loop(root):
                 break
         emu_state = read_state(info)
     finally:
-        for proc in reversed(procs):
-            stop(proc)
+        for proc in reversed(procs):        # controller, bridge, then the emulator (the device last)
+            nodes.stop(proc)
         ex.remove_node(node)
         node.destroy_node()
         rclpy.shutdown(context=ctx)
-    return states, emu_state, (root / 'bridge.log').read_text()
+    return states, emu_state, (nodes.log_dir / f'{tag}_bridge.log').read_text()
 
 
 def disturbed(states, emu_state, bridge_log):
@@ -118,16 +118,16 @@ def disturbed(states, emu_state, bridge_log):
 
 
 @pytest.mark.skipif(CONTROLLER is None, reason='wdm_controller not installed')
-def test_closed_loop_through_the_bridge_tracks_the_maneuver(tmp_path):
+def test_closed_loop_through_the_bridge_tracks_the_maneuver(tmp_path, nodes):
     (tmp_path / 'a').mkdir()
-    states, emu_state, log = run_loop(tmp_path / 'a')
+    states, emu_state, log = run_loop(nodes, tmp_path / 'a')
     why = disturbed(states, emu_state, log)
     if why:
         # real time on a shared 2-core machine: a starved process breaks the loop (the bridge's and the
         # controller's safety then act, as they should); such a run says nothing about tracking: once more
         print(f'first run disturbed ({why}): running again')
         (tmp_path / 'b').mkdir()
-        states, emu_state, log = run_loop(tmp_path / 'b')
+        states, emu_state, log = run_loop(nodes, tmp_path / 'b')
         why = disturbed(states, emu_state, log)
         print(f'second run: {why or "undisturbed"}')
     steps = [s for s in states if not math.isnan(s.xi)]      # control steps (not safe holds)
