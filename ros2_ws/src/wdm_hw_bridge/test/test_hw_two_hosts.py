@@ -11,9 +11,12 @@ controller leaves its safe hold and the bridge receives active commands again, a
 the estimator restarts (hold_reason 7), the ramp (resume_phase 2), then control; the estimates stay frozen
 from the cut to the end of the ramp (the backlog the link delivers on its return feeds nothing).
 
-Needs root (ip netns); skipped with the reason otherwise.
+Needs root (ip netns); skipped with the reason otherwise.  Each side's processes are started and stopped
+by a supervisor of its own (wdm_ros.supervisor, the ``nodes`` fixture's environment and log directory with
+the side's discovery settings), through ``ip netns exec``.
 """
 
+import contextlib
 import json
 import math
 import os
@@ -24,9 +27,9 @@ import time
 from pathlib import Path
 
 import pytest
-from hw_harness import executable, pick_domain_id, stop
 
-DOMAIN = pick_domain_id()
+from wdm_ros.supervisor import Supervisor, find_executable
+
 ADDR = ('10.99.0.1', '10.99.0.2')          # bridge side, controller side
 TAG = f'{os.getpid() % 100000}'
 NS = (f'wdm{TAG}a', f'wdm{TAG}b')
@@ -37,8 +40,7 @@ SLEW_DEG_S = 400.0                         # hw_bridge's phi_slew_limit_deg_s (d
 PERIOD = 1.0 / 61.03
 
 try:
-    CONTROLLER = executable('adaptive_controller', 'wdm_controller')
-    RECORDER = executable('record', 'wdm_bags')
+    CONTROLLER = find_executable('wdm_controller', 'adaptive_controller')
     from wdm_experiments import catalog
     CONFIGS = catalog.experiment_files('delta_adaptive')
     from ament_index_python.packages import get_package_share_directory
@@ -79,19 +81,27 @@ def two_hosts():
             sh('ip', 'netns', 'del', ns)        # removes the veth pair with it
 
 
-def side_env(side, static_peers=True):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), PYTHONUNBUFFERED='1',
-               ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET')
+def side_env(nodes, side, static_peers=True):
+    """``nodes``' environment (the test's domain) with SUBNET discovery and the other side as static peer."""
+    env = dict(nodes.env, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET')
     env.pop('ROS_STATIC_PEERS', None)
     if static_peers:
         env['ROS_STATIC_PEERS'] = ADDR[1 - side]
     return env
 
 
-def on(side, cmd, log, static_peers=True):
-    """Start ``cmd`` in namespace ``side`` (0 bridge, 1 controller); stdout+stderr to ``log``."""
-    return subprocess.Popen(['ip', 'netns', 'exec', NS[side], *cmd], env=side_env(side, static_peers),
-                            stdout=open(log, 'w'), stderr=subprocess.STDOUT)
+@contextlib.contextmanager
+def computers(nodes, static_peers=True):
+    """A supervisor per side (0 bridge, 1 controller), logs in ``<nodes.log_dir>/side<k>/``; everything
+    they started is stopped on exit (the controller's side first)."""
+    with Supervisor(nodes.log_dir / 'side0', side_env(nodes, 0, static_peers)) as bridge_side, \
+            Supervisor(nodes.log_dir / 'side1', side_env(nodes, 1, static_peers)) as controller_side:
+        yield bridge_side, controller_side
+
+
+def on(sides, side, name, cmd, expect_exit=False):
+    """Start ``cmd`` in namespace ``side`` (0 bridge, 1 controller) by that side's supervisor."""
+    return sides[side].start_cmd(name, ['ip', 'netns', 'exec', NS[side], *map(str, cmd)], expect_exit=expect_exit)
 
 
 def read_lines(path):
@@ -107,23 +117,21 @@ def read_lines(path):
     pytest.param('multicast', marks=pytest.mark.skipif(not os.environ.get('WDM_SLOW_TESTS'),
                                                       reason='optional (8 s): run with WDM_SLOW_TESTS=1')),
     'unicast'])
-def test_discovery_across_the_link(two_hosts, tmp_path, mode):
+def test_discovery_across_the_link(two_hosts, tmp_path, nodes, mode):
     """SUBNET discovery with multicast; with multicast off on the veth, ROS_STATIC_PEERS alone."""
     peers = mode == 'unicast'
     if peers:
         for ns, dev in zip(NS, VETH):
             assert sh('ip', '-n', ns, 'link', 'set', dev, 'multicast', 'off').returncode == 0
     out = tmp_path / 'hello.jsonl'
-    procs = [on(0, [sys.executable, PROBE, '--talk'], tmp_path / 'talk.log', peers),
-             on(1, [sys.executable, PROBE, '--listen', str(out)], tmp_path / 'listen.log', peers)]
-    try:
-        t_end = time.monotonic() + 30.0
+    with computers(nodes, peers) as sides:
+        talk = on(sides, 0, 'talk', [sys.executable, PROBE, '--talk'])
+        listen = on(sides, 1, 'listen', [sys.executable, PROBE, '--listen', out])
+        t_end = time.monotonic() + 30.0          # ready = a message across the link (the listener's file)
         while time.monotonic() < t_end and not (out.exists() and read_lines(out)):
+            assert talk.alive() and listen.alive(), talk.tail() + listen.tail()
             time.sleep(0.1)
         assert out.exists() and read_lines(out), f'nothing received across the link ({mode})'
-    finally:
-        for p in procs:
-            stop(p)
 
 
 def recorder_rows(bag, name):
@@ -137,69 +145,74 @@ def recorder_rows(bag, name):
 @pytest.mark.skipif(CONTROLLER is None, reason='wdm_controller not installed')
 @pytest.mark.skipif(not os.environ.get('WDM_SLOW_TESTS'), reason='slow (45-85 s on 2 loaded cores): '
                     'run with WDM_SLOW_TESTS=1')
-def test_closed_loop_across_two_hosts_and_a_1s_link_cut(two_hosts, tmp_path):
+def test_closed_loop_across_two_hosts_and_a_1s_link_cut(two_hosts, tmp_path, nodes):
     hw = tmp_path / 'hw'
     rec_dir = tmp_path / 'rec'
     probe_out = tmp_path / 'probe.jsonl'
-    r = subprocess.run(['ip', 'netns', 'exec', NS[0], 'bash', RUN_EMULATED, 'sysfs', '--root', str(hw),
-                        '--test-model', 'delta_wing', '--detach', '--emulator-arg=--theta0-deg',
-                        '--emulator-arg=15', '--emulator-arg=--priority', '--emulator-arg=high', '--',
-                        # the encoder checks relaxed: the Python emulator stalls for > 1 s at times on this
-                        # shared machine, and the latched stale/jump fault would end the loop (not under test)
-                        '-p', 'max_pitch_rate_deg_s:=100000.0', '-p', 'encoder_stale_s:=2.0',
-                        '-p', 'link_timeout_s:=2.0'],
-                       env=side_env(0), capture_output=True, text=True, timeout=90)
-    assert r.returncode == 0, r.stdout + r.stderr
-    procs = []
-    try:
-        procs.append(on(0, [sys.executable, PROBE, str(probe_out)], tmp_path / 'probe.log'))
-        procs.append(on(1, [RECORDER, '-o', str(rec_dir / 'bag'), '--all'], tmp_path / 'recorder.log'))
-        procs.append(on(1, [CONTROLLER, '--ros-args', '--params-file', CONFIGS[1], '--params-file', CONFIGS[2],
-                            '-p', 'trigger:=timer', '-p', 'use_sim_time:=false'], tmp_path / 'controller.log'))
-        info = json.loads((hw / 'emulator.json').read_text())
-        pwm = os.path.join(info['sysfs_root'], 'class', 'pwm', 'pwmchip0', 'pwm0')
-        safe_ns = '1500000'
+    with computers(nodes) as sides:
+        ran = on(sides, 0, 'run_emulated', [
+            'bash', RUN_EMULATED, 'sysfs', '--root', hw, '--test-model', 'delta_wing', '--detach',
+            '--emulator-arg=--theta0-deg', '--emulator-arg=15', '--emulator-arg=--priority', '--emulator-arg=high',
+            '--',
+            # the encoder checks relaxed: the Python emulator stalls for > 1 s at times on this shared machine,
+            # and the latched stale/jump fault would end the loop (not under test)
+            '-p', 'max_pitch_rate_deg_s:=100000.0', '-p', 'encoder_stale_s:=2.0', '-p', 'link_timeout_s:=2.0'],
+            expect_exit=True)
+        assert sides[0].wait_exit(ran, timeout=90) == 0, ran.log.read_text()
+        procs = []
+        try:
+            procs.append((0, on(sides, 0, 'probe', [sys.executable, PROBE, probe_out])))
+            procs.append((1, on(sides, 1, 'recorder', [find_executable('wdm_bags', 'record'), '-o', rec_dir / 'bag',
+                                                       '--all'])))
+            procs.append((1, on(sides, 1, 'controller', [CONTROLLER, '--ros-args', '--params-file', CONFIGS[1],
+                                                         '--params-file', CONFIGS[2], '-p', 'trigger:=timer',
+                                                         '-p', 'use_sim_time:=false'])))
+            info = json.loads((hw / 'emulator.json').read_text())
+            pwm = os.path.join(info['sysfs_root'], 'class', 'pwm', 'pwmchip0', 'pwm0')
+            safe_ns = '1500000'
 
-        def duty():
-            try:
-                return open(os.path.join(pwm, 'duty_cycle')).read().strip()
-            except OSError:
-                return ''
+            def duty():
+                try:
+                    return open(os.path.join(pwm, 'duty_cycle')).read().strip()
+                except OSError:
+                    return ''
 
-        def active_cmds(after_ns=0):
-            if not probe_out.exists():
-                return []
-            return [m for m in read_lines(probe_out) if m['kind'] == 'cmd' and m['xi'] is not None
-                    and m['stamp'] > after_ns]
+            def active_cmds(after_ns=0):
+                if not probe_out.exists():
+                    return []
+                return [m for m in read_lines(probe_out) if m['kind'] == 'cmd' and m['xi'] is not None
+                        and m['stamp'] > after_ns]
 
-        t_end = time.monotonic() + 45.0
-        while time.monotonic() < t_end and len(active_cmds()) < 61:
-            time.sleep(0.1)
-        assert len(active_cmds()) >= 61, 'the controller never commanded across the link; see ' + str(tmp_path)
-        time.sleep(3.0)                                   # ~3 s of closed loop for the latency figures
-        while abs(int(duty() or safe_ns) - int(safe_ns)) < 20000:   # cut while the servo is away from safe
-            time.sleep(0.005)
-        phi_before = (int(duty()) - int(safe_ns)) / 1000.0 / 636.62      # rad
-        cut_ns = time.time_ns()
-        t_cut = time.monotonic()
-        assert sh('ip', '-n', NS[0], 'link', 'set', VETH[0], 'down').returncode == 0
-        t_safe = None
-        while time.monotonic() - t_cut < 1.0:
-            if t_safe is None and duty() == safe_ns:
-                t_safe = time.monotonic() - t_cut
-            time.sleep(0.001)
-        up_ns = time.time_ns()
-        assert sh('ip', '-n', NS[0], 'link', 'set', VETH[0], 'up').returncode == 0
-        t_up = time.monotonic()
-        t_end = t_up + 20.0
-        while time.monotonic() < t_end and len(active_cmds(up_ns)) < 160:   # past the 1.5 s resume ramp
-            time.sleep(0.1)
-        resumed = active_cmds(up_ns)
-        t_resumed = (resumed[0]['rx'] - up_ns) * 1e-9 if resumed else None
-    finally:
-        for p in reversed(procs):
-            stop(p)
-        subprocess.run(['bash', RUN_EMULATED, 'stop', str(hw)], capture_output=True, timeout=30)
+            t_end = time.monotonic() + 45.0
+            while time.monotonic() < t_end and len(active_cmds()) < 61:
+                time.sleep(0.1)
+            assert len(active_cmds()) >= 61, 'the controller never commanded across the link; see ' + str(tmp_path)
+            time.sleep(3.0)                                   # ~3 s of closed loop for the latency figures
+            while abs(int(duty() or safe_ns) - int(safe_ns)) < 20000:   # cut while the servo is away from safe
+                time.sleep(0.005)
+            phi_before = (int(duty()) - int(safe_ns)) / 1000.0 / 636.62      # rad
+            cut_ns = time.time_ns()
+            t_cut = time.monotonic()
+            assert sh('ip', '-n', NS[0], 'link', 'set', VETH[0], 'down').returncode == 0
+            t_safe = None
+            while time.monotonic() - t_cut < 1.0:
+                if t_safe is None and duty() == safe_ns:
+                    t_safe = time.monotonic() - t_cut
+                time.sleep(0.001)
+            up_ns = time.time_ns()
+            assert sh('ip', '-n', NS[0], 'link', 'set', VETH[0], 'up').returncode == 0
+            t_up = time.monotonic()
+            t_end = t_up + 20.0
+            while time.monotonic() < t_end and len(active_cmds(up_ns)) < 160:   # past the 1.5 s resume ramp
+                time.sleep(0.1)
+            resumed = active_cmds(up_ns)
+            t_resumed = (resumed[0]['rx'] - up_ns) * 1e-9 if resumed else None
+        finally:
+            for side, p in reversed(procs):
+                sides[side].stop(p)
+            stopped = sides[0].start_cmd('run_emulated_stop', ['bash', RUN_EMULATED, 'stop', str(hw)],
+                                         expect_exit=True)
+            sides[0].wait_exit(stopped, timeout=30)
 
     # latency across the link, before the cut: sample taken (bridge) -> command received (bridge side)
     msgs = read_lines(probe_out)
