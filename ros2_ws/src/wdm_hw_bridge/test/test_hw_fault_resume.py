@@ -21,12 +21,13 @@ decides by the clock and judges by the stamps, so its own
 delay in receiving the states changes nothing; brief stale holds of the loaded machine (no rollback, the
 protocol's brief gaps) stay in both windows alike and are counted in the report.  Without SCHED_FIFO the
 cases are skipped with that reason (a 61 Hz loop at normal priority on a loaded host holds safe by design).
+The processes are started and stopped by a supervisor (wdm_ros.supervisor, its ``realtime_priority``) with
+the ``nodes`` fixture's environment, its logs in memory beside the emulated devices.
 """
 
 import math
 import os
 import shutil
-import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -34,17 +35,7 @@ from pathlib import Path
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from hw_harness import (
-    child_env,
-    executable,
-    fifo,
-    pick_domain_id,
-    read_state,
-    realtime_permitted,
-    request_fault,
-    start_emulator,
-    stop,
-)
+from hw_harness import read_state, request_fault, start_emulator
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from rclpy.executors import SingleThreadedExecutor
@@ -54,6 +45,7 @@ from wdm_core.input_guard import HOLD_SOURCE_FAULT
 from wdm_msgs.msg import ControllerState, ParameterEstimates
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
+from wdm_ros.supervisor import Announced, InGraph, Supervisor, find_executable, realtime_permitted
 
 PERIOD = 16.7          # s, one maneuver
 WINDOW_S = 8.0         # s, tracking windows compared
@@ -65,8 +57,7 @@ SPACING = 18.2         # s between faults (a cycle + 1.5 s: each pre-fault windo
 LONG = os.environ.get('WDM_FAULTS_LONG') == '1'
 
 try:
-    CONTROLLER = executable('adaptive_controller', 'wdm_controller')
-    RECORDER = executable('record', 'wdm_bags')
+    CONTROLLER = find_executable('wdm_controller', 'adaptive_controller')
     from wdm_experiments import catalog
     CONFIGS = catalog.experiment_files('delta_adaptive')
 except Exception:   # noqa: BLE001 - the controller package is someone else's
@@ -87,15 +78,14 @@ def rms(values):
 
 
 class Loop:
-    def __init__(self, mode, root):
+    def __init__(self, nodes, mode, root):
         self.mode, self.root = mode, root
         # the emulated devices, the logs and the record in memory (a real sysfs tree and a pty are): a disk
         # shared with builds stalls renames and writes for up to a second at its journal commits, which would
         # stop the emulated hardware; copied to ``root`` in close()
         self.dir = Path(tempfile.mkdtemp(prefix='wdm_fault_', dir='/dev/shm' if os.path.isdir('/dev/shm') else None))
-        self.domain = pick_domain_id()
-        env = child_env(self.domain)
-        self.procs = []
+        self.sup = Supervisor(self.dir, nodes.env)      # the test's domain; <name>.log in memory too
+        self.domain = self.sup.domain_id
         # the operator (this process) sequences the faults from what it receives: ahead of the load too, or
         # it sees the fault only seconds late (judged from the recorder's file anyway); back to normal in close
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(5))
@@ -108,29 +98,39 @@ class Loop:
         self.node.create_subscription(ControllerState, topics.CONTROLLER_STATE, self.states.append, topics.rig_qos())
         self.node.create_subscription(ParameterEstimates, topics.ESTIMATES, self.ests.append, topics.rig_qos())
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
+        try:
+            self._start_rig(mode)
+        except BaseException:             # nothing left running (or at SCHED_FIFO) for the next test
+            self.sup.close()
+            self.ex.remove_node(self.node)
+            self.node.destroy_node()
+            rclpy.shutdown(context=self.ctx)
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+            raise
+
+    def _start_rig(self, mode):
+        """Emulator, bridge, controller, recorder, in this order, each waited for (``self.sup``)."""
         # the emulated hardware ahead of the host's processes (a real board or kernel driver samples whatever
         # the host's load), then the rig's real-time processes (SCHED_FIFO, as on a rig computer shared with
         # other work); the test process, the load and the rest of the host at normal priority
-        self.emu, self.info = start_emulator(mode, str(self.dir), env, ['--plant', 'experiment', '--test-model',
-                                                                    'delta_wing', '--theta0-deg', '15.0',
-                                                                    '--priority', 'high'], timeout=90.0)
-        self.procs.append(self.emu)
+        self.emu, self.info = start_emulator(self.sup, mode, self.dir, ['--plant', 'experiment', '--test-model',
+                                                                        'delta_wing', '--theta0-deg', '15.0',
+                                                                        '--priority', 'high'], timeout=90.0)
         dev = (['-p', f'serial_port:={self.info["serial_port"]}'] if mode == 'serial' else
                ['-p', 'backend:=sysfs', '-p', f'sysfs_root:={self.info["sysfs_root"]}',
                 '-p', 'max_pitch_rate_deg_s:=3000.0'])
-        self.procs.append(subprocess.Popen([executable('hw_bridge'), '--ros-args', *dev, '-p', 'encoder_stale_s:=0.5',
-                                            '-p', 'link_timeout_s:=1.0', '-p', 'reconnect_period_s:=0.3'],
-                                           env=env, stdout=open(self.dir / 'bridge.log', 'w'), stderr=subprocess.STDOUT,
-                                           preexec_fn=fifo(15)))
-        self.procs.append(subprocess.Popen([CONTROLLER, '--ros-args', '--params-file', CONFIGS[1], '--params-file',
-                                            CONFIGS[2], '-p', 'trigger:=timer', '-p', 'use_sim_time:=false'],
-                                           env=env, stdout=open(self.dir / 'controller.log', 'w'),
-                                           stderr=subprocess.STDOUT, preexec_fn=fifo(10)))
+        self.bridge = self.sup.start('bridge', 'wdm_hw_bridge', 'hw_bridge',
+                                     ['--ros-args', *dev, '-p', 'encoder_stale_s:=0.5', '-p', 'link_timeout_s:=1.0',
+                                      '-p', 'reconnect_period_s:=0.3'],
+                                     ready=InGraph('hw_bridge'), timeout=90.0, realtime_priority=15)
+        self.controller = self.sup.start('controller', 'wdm_controller', 'adaptive_controller',
+                                         ['--ros-args', '--params-file', CONFIGS[1], '--params-file', CONFIGS[2],
+                                          '-p', 'trigger:=timer', '-p', 'use_sim_time:=false'],
+                                         ready=Announced(), timeout=90.0, realtime_priority=10)
         # the record the test judges by: the rig's own recorder, ahead of the host like the rest of the rig
         # (this test process only sequences the faults from what it receives, late or not)
-        self.procs.append(subprocess.Popen([RECORDER, '-o', str(self.dir / 'rec' / 'bag'), '--all'], env=env,
-                                           stdout=open(self.dir / 'recorder.log', 'w'), stderr=subprocess.STDOUT,
-                                           preexec_fn=fifo(5)))
+        self.recorder = self.sup.start('recorder', 'wdm_bags', 'record', ['-o', self.dir / 'rec' / 'bag', '--all'],
+                                       ready=Announced(), timeout=90.0, realtime_priority=5)
 
     def _on_diag(self, msg):
         for s in msg.status:
@@ -183,8 +183,9 @@ class Loop:
         return False
 
     def close(self):
-        for proc in [self.procs[2], self.procs[3], self.procs[1], self.procs[0]]:   # controller, recorder, ...
-            stop(proc)
+        for proc in [self.controller, self.recorder, self.bridge, self.emu]:
+            self.sup.stop(proc)
+        self.sup.close()
         shutil.copytree(self.dir, self.root, symlinks=True, dirs_exist_ok=True)
         shutil.rmtree(self.dir, ignore_errors=True)
         with open(self.root / 'states.csv', 'w') as fh:       # for the record (and a failure's diagnosis)
@@ -280,9 +281,9 @@ def judge(states, ests, ev, t_prev, t0):
             'held_in_windows': held, '_t_res_abs': t_res}
 
 
-def run_sequence(mode, root, faults):
+def run_sequence(nodes, mode, root, faults):
     """(results, emulator state, the first failed assertion or None, faults the bridge latched unasked)."""
-    loop = Loop(mode, root)
+    loop = Loop(nodes, mode, root)
     events, results, error = [], [], None
     try:
         loop.start()
@@ -330,8 +331,8 @@ def check(mode, results):
         assert r['post_rms'] <= RMS_RATIO * r['pre_rms'], (mode, r)
 
 
-def run_checked(tmp_path, mode, faults):
-    results, emu, error, unasked = run_sequence(mode, tmp_path, faults)
+def run_checked(nodes, tmp_path, mode, faults):
+    results, emu, error, unasked = run_sequence(nodes, mode, tmp_path, faults)
     report(mode, results)
     print(f"{mode}: emulator ({emu.get('priority', '?')}) loop gap max {emu.get('loop_gap_max_s', math.nan):.3f} s, "
           f'{unasked} fault(s) latched unasked')
@@ -342,12 +343,12 @@ def run_checked(tmp_path, mode, faults):
 
 
 @pytest.mark.skipif(not LONG, reason='real-time fault test (~50 s): WDM_FAULTS_LONG=1, scripts/fault_suite.sh')
-def test_freeze_reset_resume_serial(tmp_path):
+def test_freeze_reset_resume_serial(tmp_path, nodes):
     """The shortest case: encoder freeze on the serial board, reset, resume."""
-    run_checked(tmp_path, 'serial', ['freeze'])
+    run_checked(nodes, tmp_path, 'serial', ['freeze'])
 
 
 @pytest.mark.skipif(not LONG, reason='long fault sequence (~90 s): WDM_FAULTS_LONG=1, scripts/fault_suite.sh')
 @pytest.mark.parametrize('mode', ['serial', 'sysfs'])
-def test_fault_sequence_freeze_corrupt_disconnect(tmp_path, mode):
-    run_checked(tmp_path, mode, ['freeze', 'corrupt', 'disconnect'])
+def test_fault_sequence_freeze_corrupt_disconnect(tmp_path, nodes, mode):
+    run_checked(nodes, tmp_path, mode, ['freeze', 'corrupt', 'disconnect'])
