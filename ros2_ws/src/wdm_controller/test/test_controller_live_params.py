@@ -5,38 +5,27 @@ with the reason and changes nothing, a read-only one is refused with "read-only:
 The test is the plant: it publishes the encoder samples itself (trigger 'sample'), so it knows exactly which
 step follows a set call."""
 import math
-import os
-import random
-import signal
-import subprocess
 import time
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[4]
-CTL_EXE = ROOT / 'ros2_ws' / 'install' / 'wdm_controller' / 'lib' / 'wdm_controller' / 'adaptive_controller'
-CFG = ROOT / 'ros2_ws' / 'src' / 'wdm_controller' / 'config' / 'adaptive_controller.yaml'
-T_STEP = 1.0 / 61.03
+pytest.importorskip('rclpy')
+from wdm_ros.supervisor import Announced  # noqa: E402
 
-pytestmark = pytest.mark.skipif(not CTL_EXE.exists(), reason='build wdm_controller first (scripts/setup.sh)')
+CFG = Path(__file__).resolve().parents[1] / 'config' / 'adaptive_controller.yaml'
+T_STEP = 1.0 / 61.03
 
 
 @pytest.fixture()
-def rig():
+def rig(nodes):
     """The controller process (trigger 'sample') and a test node publishing samples and reading its topics."""
     import rclpy
 
     from wdm_msgs.msg import ControllerState, EncoderReading, ParameterEstimates
     from wdm_ros import topics
     from wdm_ros.time import stamp_to_ns
-    domain = os.environ.get('WDM_TEST_DOMAIN_ID') or str(random.randint(100, 200))
-    env = {**os.environ, 'ROS_DOMAIN_ID': domain}
-    saved = os.environ.get('ROS_DOMAIN_ID')
-    os.environ['ROS_DOMAIN_ID'] = domain
-    proc = subprocess.Popen([str(CTL_EXE), '--ros-args', '--params-file', str(CFG), '-p', 'trigger:=sample'],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    rclpy.init()
+    rclpy.init(domain_id=nodes.domain_id)
     node = rclpy.create_node('test_live_params')
     states, ests = {}, {}
     node.create_subscription(ControllerState, topics.CONTROLLER_STATE,
@@ -64,7 +53,9 @@ def rig():
         return states[ns], ests[ns]
 
     try:
-        assert spin_until(lambda: pub.get_subscription_count() >= 1, 30.0), 'the controller did not start'
+        nodes.start('controller', 'wdm_controller', 'adaptive_controller',
+                    ['--ros-args', '--params-file', CFG, '-p', 'trigger:=sample'],
+                    ready=Announced({topics.ENCODER: 1}))      # its encoder subscription has matched ours
         # until our subscriptions have matched, outputs are lost (volatile): new samples until one answers
         k = 0
         while not (states and ests):
@@ -73,19 +64,9 @@ def rig():
             k += 1
             assert k < 200, 'no output from the controller'
         yield node, step, spin_until, k
-    finally:
+    finally:      # the controller: stopped by the nodes fixture
         node.destroy_node()
         rclpy.shutdown()
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-        if saved is None:
-            os.environ.pop('ROS_DOMAIN_ID', None)
-        else:
-            os.environ['ROS_DOMAIN_ID'] = saved
 
 
 def test_live_parameters_take_effect_at_the_next_step_and_others_are_refused(rig):
