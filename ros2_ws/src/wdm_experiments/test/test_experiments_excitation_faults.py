@@ -8,36 +8,26 @@ mark); the excitation resumes only after resume_samples good samples, blending f
 its signal over resume_ramp_s; the excitation clock keeps running through the hold."""
 
 import math
-import os
-import random
-import subprocess
 import time
-from pathlib import Path
 
 import pytest
 from wdm_experiments.excitation_signal import Excitation
 
 from wdm_ros import topics
+from wdm_ros.supervisor import Announced
 
 pytestmark = pytest.mark.faults
-DOMAIN = int(os.environ.get('WDM_TEST_DOMAIN_ID') or random.randint(100, 200))
 
 
 @pytest.fixture
-def rclpy_context():
+def rclpy_context(nodes):
+    """An rclpy context on the domain of the supervisor ``nodes``."""
     rclpy = pytest.importorskip('rclpy')
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
+    rclpy.init(context=ctx, domain_id=nodes.domain_id)
     yield ctx
     rclpy.try_shutdown(context=ctx)
 
-
-def excitation_exe():
-    from ament_index_python.packages import get_package_prefix
-    path = Path(get_package_prefix('wdm_experiments')) / 'lib' / 'wdm_experiments' / 'excitation'
-    if not path.exists():
-        pytest.skip(f'{path} not built (colcon build --packages-select wdm_experiments)')
-    return path
 
 T = 0.02            # s between the test's sample stamps
 SAFE_DEG = -3.0     # safe_phi_deg (not 0: a hold is told apart from the signal near its zero crossings)
@@ -45,17 +35,11 @@ RESUME = 5          # resume_samples
 RAMP_S = 0.1        # resume_ramp_s (5 samples)
 
 
-def test_excitation_holds_safe_on_fault_marked_and_implausible_samples(rclpy_context, tmp_path):
+def test_excitation_holds_safe_on_fault_marked_and_implausible_samples(rclpy_context, nodes):
     from rclpy.executors import SingleThreadedExecutor
 
     from wdm_msgs.msg import EncoderReading, WingCommand
 
-    node_proc = subprocess.Popen(
-        [str(excitation_exe()), '--ros-args', '-p', 'trigger:=sample', '-p', 'duration_s:=20.0',
-         '-p', 'ramp_s:=0.0', '-p', f'safe_phi_deg:={SAFE_DEG}', '-p', f'resume_samples:={RESUME}',
-         '-p', f'resume_ramp_s:={RAMP_S}'],
-        env=dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), PYTHONUNBUFFERED='1'),
-        stdout=open(tmp_path / 'excitation.log', 'w'), stderr=subprocess.STDOUT)
     node = None
     try:
         import rclpy
@@ -67,10 +51,11 @@ def test_excitation_holds_safe_on_fault_marked_and_implausible_samples(rclpy_con
                                  lambda m: replies.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m),
                                  topics.rig_qos())
         pub = node.create_publisher(EncoderReading, topics.ENCODER, topics.rig_qos())
-        deadline = time.monotonic() + 30.0
-        while pub.get_subscription_count() < 1 or node.count_publishers(topics.WING_CMD) < 1:
-            assert time.monotonic() < deadline and node_proc.poll() is None, (tmp_path / 'excitation.log').read_text()
-            ex.spin_once(timeout_sec=0.05)
+        excitation = nodes.start('excitation', 'wdm_experiments', 'excitation',
+                                 ['--ros-args', '-p', 'trigger:=sample', '-p', 'duration_s:=20.0',
+                                  '-p', 'ramp_s:=0.0', '-p', f'safe_phi_deg:={SAFE_DEG}',
+                                  '-p', f'resume_samples:={RESUME}', '-p', f'resume_ramp_s:={RAMP_S}'],
+                                 ready=Announced({topics.ENCODER: 1}), timeout=30.0)  # it has matched our samples
         # (angle rad, fault mark, what the reply must be)
         plan = [(0.1, False, 'run')] * 10 + [(0.1, True, 'safe')] * 5 + [(math.nan, False, 'safe'),
                                                                         (math.radians(100.0), False, 'safe')]
@@ -89,12 +74,11 @@ def test_excitation_holds_safe_on_fault_marked_and_implausible_samples(rclpy_con
                 if k == 0 and time.monotonic() > resend:   # its publisher may not have matched us yet:
                     pub.publish(msg)                       # the first sample again (same stamp, same answer)
                     resend = time.monotonic() + 0.3
-            assert ns in replies, f'no reply to sample {k}; see {tmp_path}/excitation.log'
-    finally:
+            assert ns in replies, f'no reply to sample {k}; see {excitation.log}'
+        nodes.stop(excitation)
+    finally:      # on a failure, the excitation is stopped by the nodes fixture
         if node is not None:
             node.destroy_node()
-        node_proc.terminate()
-        node_proc.wait(timeout=15)
 
     signal = Excitation(offset=0.0, amplitudes=tuple(math.radians(a) for a in (4.0, 3.0, 2.0)),
                         frequencies=(0.2, 0.7, 1.4), phases=tuple(math.radians(p) for p in (0.0, 60.0, 150.0)),
@@ -112,4 +96,4 @@ def test_excitation_holds_safe_on_fault_marked_and_implausible_samples(rclpy_con
             blend.append((msg.phi - safe) / (phi_signal - safe))
     assert blend[0] == pytest.approx(0.0) and all(0.0 < w < 1.0 for w in blend[1:])
     assert blend == sorted(blend)
-    assert 'holding phi = -3 deg' in (tmp_path / 'excitation.log').read_text()
+    assert 'holding phi = -3 deg' in excitation.log.read_text()
