@@ -6,22 +6,18 @@ controller back in control afterwards (through the resume protocol).  The measur
 (rejected count, ms from the attack to the first safe command, commands held, active commands during the
 attack) is printed (pytest -s) for the record."""
 import math
-import os
-import random
-import signal
-import subprocess
 import threading
 import time
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[4]
-CTL_EXE = ROOT / 'ros2_ws' / 'install' / 'wdm_controller' / 'lib' / 'wdm_controller' / 'adaptive_controller'
-CFG = ROOT / 'ros2_ws' / 'src' / 'wdm_controller' / 'config' / 'adaptive_controller.yaml'
+pytest.importorskip('rclpy')
+from wdm_ros.supervisor import Announced  # noqa: E402
 
-pytestmark = [pytest.mark.faults,
-              pytest.mark.skipif(not CTL_EXE.exists(), reason='build wdm_controller first (scripts/setup.sh)')]
+CFG = Path(__file__).resolve().parents[1] / 'config' / 'adaptive_controller.yaml'
+
+pytestmark = pytest.mark.faults
 
 T = 1.0 / 61.03
 SAFE = math.radians(3.0)          # safe_phi_deg 3: told apart from the controller's own commands
@@ -31,18 +27,19 @@ DEG = math.pi / 180.0
 
 class Rig:
     """The test's side: a feeder thread publishing /wdm/encoder (and /clock with sim time), and the
-    controller's commands and states with their receipt times (monotonic s)."""
+    controller's commands and states with their receipt times (monotonic s).  The controller is a
+    process of the supervisor ``nodes``; the feeder starts once its encoder subscription has matched."""
 
-    def __init__(self, sim_time=False):
+    def __init__(self, nodes, sim_time=False):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rosgraph_msgs.msg import Clock
 
         from wdm_msgs.msg import ControllerState, EncoderReading, WingCommand
         from wdm_ros import topics
-        self.domain = int(os.environ.get('WDM_TEST_DOMAIN_ID') or random.randint(100, 200))
+        self.nodes = nodes
         self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=self.domain)
+        rclpy.init(context=self.ctx, domain_id=nodes.domain_id)
         self.node = rclpy.create_node('fault_probe', context=self.ctx)
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
@@ -64,12 +61,16 @@ class Rig:
         self.injected_at = None
         self._stop = False
         self.thread = threading.Thread(target=self._feed, daemon=True)
-        env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain), PYTHONUNBUFFERED='1')
         args = (['-p', 'safe_phi_deg:=3.0', '-p', 'trigger:=timer', '-p', 'resume_ramp_s:=0.5']
                 + (['-p', 'use_sim_time:=true'] if sim_time else []))
-        self.log = open(Path(os.environ.get('TMPDIR', '/tmp')) / f'ctl_faults_{os.getpid()}_{sim_time}.log', 'w+')
-        self.proc = subprocess.Popen([str(CTL_EXE), '--ros-args', '--params-file', str(CFG), *args], env=env,
-                                     stdout=self.log, stderr=subprocess.STDOUT)
+        self.proc = None
+        try:
+            self.proc = nodes.start(f'controller_sim_time_{sim_time}', 'wdm_controller', 'adaptive_controller',
+                                    ['--ros-args', '--params-file', CFG, *args],
+                                    ready=Announced({topics.ENCODER: 1}))
+        except BaseException:
+            self.close()
+            raise
         self.thread.start()
 
     def now(self):
@@ -120,24 +121,20 @@ class Rig:
                    for t, s in self.states[-5:])
 
     def alive(self):
-        return self.proc.poll() is None
+        return self.proc.alive()
 
     def close(self):
+        """Stop the feeder and the controller; the controller's log."""
         self._stop = True
-        self.thread.join(timeout=2)
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            try:
-                self.proc.wait(10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        if self.thread.is_alive():
+            self.thread.join(timeout=2)
+        if self.proc is not None:
+            self.nodes.stop(self.proc)
         self.ex.remove_node(self.node)
         self.node.destroy_node()
         import rclpy
         rclpy.shutdown(context=self.ctx)
-        self.log.seek(0)
-        return self.log.read()
+        return '' if self.proc is None else self.proc.log.read_text(errors='replace')
 
 
 def back_in_control(rig, t_attack):
@@ -163,11 +160,11 @@ def outcome(rig, t_attack, t_end, settle=0.05):
 
 
 @pytest.fixture()
-def rig():
+def rig(nodes):
     made = []
 
     def make(**kw):
-        made.append(Rig(**kw))
+        made.append(Rig(nodes, **kw))
         return made[-1]
     yield make
     for r in made:
