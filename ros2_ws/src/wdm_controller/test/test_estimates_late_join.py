@@ -11,10 +11,7 @@ and that value's age.
 """
 import math
 import os
-import random
 import re
-import signal
-import subprocess
 import sys
 import threading
 import time
@@ -22,17 +19,13 @@ from pathlib import Path
 
 import pytest
 
+pytest.importorskip('rclpy')
+
 ROOT = Path(__file__).resolve().parents[4]
-INSTALL = ROOT / 'ros2_ws' / 'install'
-CTL_EXE = INSTALL / 'wdm_controller' / 'lib' / 'wdm_controller' / 'adaptive_controller'
-PLANT_EXE = INSTALL / 'wdm_plant_sim' / 'lib' / 'wdm_plant_sim' / 'plant_sim'
 CFG = ROOT / 'ros2_ws' / 'src' / 'wdm_controller' / 'config'
 EXP_CFG = ROOT / 'ros2_ws' / 'src' / 'wdm_experiments' / 'config'
 PLANT_CFG = ROOT / 'ros2_ws' / 'src' / 'wdm_plant_sim' / 'config' / 'plant_sim.yaml'
 PERIOD = 1.0 / 61.03
-
-pytestmark = pytest.mark.skipif(not (CTL_EXE.exists() and PLANT_EXE.exists()),
-                                reason='build wdm_controller and wdm_plant_sim first (scripts/setup.sh)')
 
 
 def readme_snippet() -> str:
@@ -43,83 +36,81 @@ def readme_snippet() -> str:
     return code.group(1)
 
 
-def _env():
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = os.environ.get('WDM_TEST_DOMAIN_ID') or str(random.randint(100, 200))
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
-
-
-def _stop(proc):
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+READ_POLL_S = 0.005   # s between reads of the snippet's output (the arrival times' resolution)
 
 
 class Snippet:
-    """The README snippet as a process; its printed dicts collected with the wall time they arrived."""
+    """The README snippet as a process of the supervisor ``nodes`` (a user's script: start_cmd); its
+    printed dicts, read from its log as they are written (unbuffered), with the wall time they arrived."""
 
-    def __init__(self, env):
+    def __init__(self, nodes):
         self.values = []      # (wall time s, dict)
-        self.t_start = time.time()
-        self.proc = subprocess.Popen([sys.executable, '-c', readme_snippet()], env=env, text=True,
-                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
         self.other = []
-        threading.Thread(target=self._read, daemon=True).start()
+        self.t_start = time.time()
+        self.proc = nodes.start_cmd('readme_snippet', [sys.executable, '-c', readme_snippet()])
+        self.closed = False
+        self.thread = threading.Thread(target=self._read, daemon=True)
+        self.thread.start()
 
     def _read(self):
-        for line in self.proc.stdout:
-            now = time.time()
-            line = line.strip()
-            if line.startswith('{'):
-                self.values.append((now, eval(line, {'nan': math.nan, 'inf': math.inf})))  # noqa: S307
-            elif line:
-                self.other.append(line)
+        with open(self.proc.log, errors='replace') as out:
+            partial = ''
+            while True:
+                done = self.closed      # read what is left, then end
+                chunk = out.read()
+                now = time.time()
+                partial += chunk
+                *lines, partial = partial.split('\n')
+                for line in lines:
+                    line = line.strip()
+                    if line.startswith('{'):
+                        self.values.append((now, eval(line, {'nan': math.nan, 'inf': math.inf})))  # noqa: S307
+                    elif line:
+                        self.other.append(line)
+                if done:
+                    return
+                if not chunk:
+                    time.sleep(READ_POLL_S)
 
     def wait(self, n, timeout):
         end = time.monotonic() + timeout
-        while len(self.values) < n and time.monotonic() < end and self.proc.poll() is None:
+        while len(self.values) < n and time.monotonic() < end and self.proc.alive():
             time.sleep(0.01)
         return len(self.values) >= n
 
+    def close(self):
+        self.closed = True
+        self.thread.join(timeout=5)
 
-def test_late_joiner_of_an_idle_controller_gets_exactly_the_last_step(tmp_path):
-    env = _env()
+
+def test_late_joiner_of_an_idle_controller_gets_exactly_the_last_step(nodes):
     exp = str(EXP_CFG / 'delta_adaptive.yaml')
     duration = 1.0
-    with open(tmp_path / 'ctl.log', 'w') as log:
-        ctl = subprocess.Popen([str(CTL_EXE), '--ros-args', '--params-file', str(CFG / 'adaptive_controller.yaml'),
-                                '--params-file', exp], env=env, stdout=log, stderr=subprocess.STDOUT)
-        snip = None
-        try:
-            plant = subprocess.run([str(PLANT_EXE), '--ros-args', '--params-file', str(PLANT_CFG),
-                                    '--params-file', exp, '-p', f'max_sim_time_s:={duration}',
-                                    '-p', 'ready_wait_for:=adaptive_controller'],
-                                   env=env, capture_output=True, text=True, timeout=120)
-            assert plant.returncode == 0, plant.stdout + plant.stderr
-            last_stamp = int(duration * 61.03) * PERIOD    # the last step's stamp (sim time, s)
-            snip = Snippet(env)
-            assert snip.wait(1, 60.0), f'the README snippet printed nothing: {snip.other}'
-            time.sleep(1.0)   # long enough for any backlog to show up (there must be none)
-            first_wall, first = snip.values[0]
-            print(f'idle publisher: first value {first_wall - snip.t_start:.3f} s after the snippet started, '
-                  f'{len(snip.values)} value(s), stamp {first["stamp"]:.6f} s (last step {last_stamp:.6f} s)',
-                  file=sys.stderr)
-            assert len(snip.values) == 1, [v for _, v in snip.values]
-            assert first['stamp'] == pytest.approx(last_stamp, abs=1e-9)
-            assert first['t'] == pytest.approx(last_stamp, abs=1e-9)
-        finally:
-            if snip is not None:
-                _stop(snip.proc)
-            _stop(ctl)
+    nodes.start('controller', 'wdm_controller', 'adaptive_controller',
+                ['--ros-args', '--params-file', CFG / 'adaptive_controller.yaml', '--params-file', exp])
+    # the plant opens its gate only once the controller has announced itself and matched (wdm_ros.readiness)
+    plant = nodes.start('plant', 'wdm_plant_sim', 'plant_sim',
+                        ['--ros-args', '--params-file', PLANT_CFG, '--params-file', exp,
+                         '-p', f'max_sim_time_s:={duration}', '-p', 'ready_wait_for:=adaptive_controller'],
+                        expect_exit=True)
+    assert nodes.wait_exit(plant, 120) == 0, plant.tail(30)
+    last_stamp = int(duration * 61.03) * PERIOD    # the last step's stamp (sim time, s)
+    snip = Snippet(nodes)
+    try:
+        assert snip.wait(1, 60.0), f'the README snippet printed nothing: {snip.other}'
+        time.sleep(1.0)   # long enough for any backlog to show up (there must be none)
+        first_wall, first = snip.values[0]
+        print(f'idle publisher: first value {first_wall - snip.t_start:.3f} s after the snippet started, '
+              f'{len(snip.values)} value(s), stamp {first["stamp"]:.6f} s (last step {last_stamp:.6f} s)',
+              file=sys.stderr)
+        assert len(snip.values) == 1, [v for _, v in snip.values]
+        assert first['stamp'] == pytest.approx(last_stamp, abs=1e-9)
+        assert first['t'] == pytest.approx(last_stamp, abs=1e-9)
+    finally:
+        snip.close()
 
 
-def test_late_joiner_of_a_live_controller_gets_the_newest_and_live_subscribers_every_update(tmp_path, cpu_load):
+def test_late_joiner_of_a_live_controller_gets_the_newest_and_live_subscribers_every_update(nodes, cpu_load):
     import rclpy
     import rclpy.executors
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -128,9 +119,8 @@ def test_late_joiner_of_a_live_controller_gets_the_newest_and_live_subscribers_e
     from wdm_msgs.msg import ParameterEstimates
     from wdm_ros import topics
 
-    env = _env()
     ctx = rclpy.context.Context()
-    rclpy.init(context=ctx, domain_id=int(env['ROS_DOMAIN_ID']))
+    rclpy.init(context=ctx, domain_id=nodes.domain_id)
     node = rclpy.create_node('estimates_monitor', context=ctx)
     executor = rclpy.executors.SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
@@ -142,11 +132,11 @@ def test_late_joiner_of_a_live_controller_gets_the_newest_and_live_subscribers_e
     est_sub = node.create_subscription(ParameterEstimates, topics.ESTIMATES,
                                        lambda m: ests.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9),
                                        live)   # the controller's own float for the array's stamp entry
-    log = open(tmp_path / 'ctl.log', 'w')
-    ctl = subprocess.Popen([str(CTL_EXE), '--ros-args', '--params-file', str(CFG / 'adaptive_controller.yaml')],
-                           env=env, stdout=log, stderr=subprocess.STDOUT)   # timer trigger, no encoder: 61 Hz
     snip = None
     try:
+        # timer trigger, no encoder: 61 Hz
+        nodes.start('controller', 'wdm_controller', 'adaptive_controller',
+                    ['--ros-args', '--params-file', CFG / 'adaptive_controller.yaml'])
         end = time.monotonic() + 60.0
         while not (arrays and ests) and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
@@ -155,7 +145,7 @@ def test_late_joiner_of_a_live_controller_gets_the_newest_and_live_subscribers_e
         t_spin = time.monotonic() + 1.0
         while time.monotonic() < t_spin:
             executor.spin_once(timeout_sec=0.02)
-        snip = Snippet(env)
+        snip = Snippet(nodes)
         ok = False
         end = time.monotonic() + 60.0
         while time.monotonic() < end and not ok:
@@ -180,11 +170,9 @@ def test_late_joiner_of_a_live_controller_gets_the_newest_and_live_subscribers_e
               f'over {hi - lo:.1f} s', file=sys.stderr)
         assert len(e) > 100
         assert a == e
-    finally:
+    finally:      # the processes: stopped by the nodes fixture
         if snip is not None:
-            _stop(snip.proc)
-        _stop(ctl)
-        log.close()
+            snip.close()
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=ctx)
