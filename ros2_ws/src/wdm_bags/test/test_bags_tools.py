@@ -31,13 +31,13 @@ def _fig4_bag(path: Path, duration: float) -> Path:
     from wdm_core.model import PlantModel
     from wdm_core.params import load_plant_params, load_test_model
     from wdm_core.plant import Plant
-    from wdm_core.servo import ServoParams
+    from wdm_core.servo import servo_params
     ex = Excitation(math.radians(10.0), tuple(math.radians(a) for a in (4.0, 3.0, 2.0)),
                     (0.2, 0.7, 1.4), (0.0, 1.0, 2.6), duration, 1.0).validate()
     pm = PlantModel(load_plant_params('table1', damping_scale=1.5,
                                       angle_offset=math.radians(0.47)),
                     load_test_model('none'))
-    plant = Plant(pm, ServoParams())
+    plant = Plant(pm, servo_params())
     bag = SyntheticBag(path, {'wdm.experiment': 'open_loop_excitation (wdm_core Plant)'})
     period = 1.0 / 61.03
     for _k in range(int(duration / period)):

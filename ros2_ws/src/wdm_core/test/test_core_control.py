@@ -214,14 +214,15 @@ def test_inertia_law_sign_on_a_clean_inertia_error():
     from wdm_core.model import PlantModel
     from wdm_core.params import load_test_model
     from wdm_core.plant import Plant
-    from wdm_core.servo import ServoParams
+    from wdm_core.servo import servo_params
     p = load_plant_params('table2')
     known = replace(p, inertia=0.07)
     true_ratio = p.inertia / known.inertia
     final = {}
     for sign in ('lyapunov', 'paper'):
         traj = Trajectory.preset('high_rate')
-        plant = Plant(PlantModel(p, load_test_model('none')), ServoParams(time_constant=0.0, rate_limit=100.0),
+        ideal_servo = replace(servo_params(), time_constant=0.0, rate_limit=100.0)
+        plant = Plant(PlantModel(p, load_test_model('none')), ideal_servo,
                       counts_per_rev=2 ** 20, theta0=traj.params.theta0)
         ctl = AdaptiveController(ControllerConfig(g1=0.0, g2=0.001, deadband=0.0, update_sign=sign), known, traj)
         t = ctl.config.period

@@ -10,7 +10,7 @@ from wdm_core.encoder import angle_to_counts, count_size, counts_to_angle, quant
 from wdm_core.errors import ConfigError
 from wdm_core.params import load_plant_params, load_test_model
 from wdm_core.plant import Plant
-from wdm_core.servo import Servo, ServoParams
+from wdm_core.servo import Servo, servo_params
 from wdm_core.sim_config import DEFAULT_STEP_PERIOD, build_plant, plant_sim_config
 
 DEG = math.pi / 180.0
@@ -58,7 +58,7 @@ def test_one_rounding_rule_for_every_count():
 
 def test_servo_first_order_lag():
     tau = 0.02
-    servo = Servo(ServoParams(rate_limit=100.0, time_constant=tau), phi0=0.0)  # rate limit out of reach
+    servo = Servo(replace(servo_params(), rate_limit=100.0, time_constant=tau), phi0=0.0)  # rate limit out of reach
     dt, target = 1e-3, 0.2
     for _ in range(30):
         servo.step(target, dt)
@@ -66,7 +66,7 @@ def test_servo_first_order_lag():
 
 
 def test_servo_rate_limit_and_travel():
-    params = ServoParams(rate_limit=math.radians(400.0), time_constant=0.02)
+    params = servo_params({'servo_rate_limit_deg_s': 400.0, 'servo_time_constant_s': 0.02})
     servo = Servo(params, phi0=0.0)
     dt = 1e-3
     prev = servo.phi
@@ -88,14 +88,14 @@ def test_servo_rate_limit_and_travel():
 
 
 @pytest.mark.parametrize('kwargs, param', [
-    ({'rate_limit': 0.0}, 'servo.rate_limit'),
-    ({'time_constant': -0.1}, 'servo.time_constant'),
-    ({'min_angle': 0.5, 'max_angle': 0.1}, 'servo.min_angle'),
-    ({'rate_limit': float('nan')}, 'servo.rate_limit'),
+    ({'rate_limit': 0.0}, 'servo_rate_limit_deg_s'),
+    ({'time_constant': -0.1}, 'servo_time_constant_s'),
+    ({'min_angle': 0.5, 'max_angle': 0.1}, 'servo_min_deg'),
+    ({'rate_limit': float('nan')}, 'servo_rate_limit_deg_s'),
 ])
 def test_servo_validation(kwargs, param):
     with pytest.raises(ConfigError) as info:
-        ServoParams(**kwargs).validate()
+        replace(servo_params(), **kwargs).validate()
     assert info.value.param == param
 
 
@@ -115,20 +115,20 @@ def _commands(n=300):
 
 def test_plant_is_deterministic_bit_for_bit():
     pm = m.PlantModel(load_plant_params('experiment'), load_test_model('delta_wing'))
-    a = _run(Plant(pm, ServoParams()), _commands())
-    b = _run(Plant(pm, ServoParams()), _commands())
+    a = _run(Plant(pm, servo_params()), _commands())
+    b = _run(Plant(pm, servo_params()), _commands())
     assert a == b   # dataclass equality: every float identical
     assert len({s.counts for s in a}) > 20
 
 
 def test_plant_starts_at_rest_in_trim_and_settles_at_equilibrium():
     pm = m.PlantModel(T1, NONE)
-    plant = Plant(pm, ServoParams(), theta0=10 * DEG)
+    plant = Plant(pm, servo_params(), theta0=10 * DEG)
     assert plant.servo.phi == pytest.approx(m.equilibrium_phi(10 * DEG, T1))
     _run(plant, [plant.last_command] * 61)
     assert plant.theta == pytest.approx(10 * DEG, abs=1e-9)
     phi = -12 * DEG
-    plant2 = Plant(pm, ServoParams())
+    plant2 = Plant(pm, servo_params())
     for k in range(1, 61 * 15):
         plant2.advance(phi, k * T)
     theta_eq = m.equilibrium_theta(phi, T1)
@@ -144,7 +144,7 @@ def test_free_oscillation_matches_linearization():
     pm = m.PlantModel(T1, NONE)
     theta_eq = 15 * DEG
     phi = m.equilibrium_phi(theta_eq, T1)
-    plant = Plant(pm, ServoParams(), theta0=theta_eq + 2 * DEG, phi0=phi)
+    plant = Plant(pm, servo_params(), theta0=theta_eq + 2 * DEG, phi0=phi)
     crossings, prev, dt = [], plant.theta - theta_eq, 1e-3
     for k in range(1, 4001):
         plant.advance(phi, k * dt)
@@ -159,7 +159,7 @@ def test_free_oscillation_matches_linearization():
 
 def test_no_wind_pendulum_period():
     p = replace(T1, q_inf=0.0)
-    plant = Plant(m.PlantModel(p, NONE), ServoParams(), theta0=61 * DEG, phi0=0.0)
+    plant = Plant(m.PlantModel(p, NONE), servo_params(), theta0=61 * DEG, phi0=0.0)
     crossings, prev, dt = [], plant.theta - 60 * DEG, 1e-3
     for k in range(1, 6001):
         plant.advance(0.0, k * dt)
@@ -173,14 +173,14 @@ def test_no_wind_pendulum_period():
 
 def test_integration_converges():
     pm = m.PlantModel(T1, NONE)
-    coarse = _run(Plant(pm, ServoParams(), integration_rate_hz=1000.0), _commands(200))[-1]
-    fine = _run(Plant(pm, ServoParams(), integration_rate_hz=16000.0), _commands(200))[-1]
+    coarse = _run(Plant(pm, servo_params(), integration_rate_hz=1000.0), _commands(200))[-1]
+    fine = _run(Plant(pm, servo_params(), integration_rate_hz=16000.0), _commands(200))[-1]
     assert coarse.theta_true == pytest.approx(fine.theta_true, abs=1e-5)
 
 
 def test_angle_offset_applies_to_the_measured_angle_only():
     p = load_plant_params('validation_fig4')
-    plant = Plant(m.PlantModel(p, NONE), ServoParams(), theta0=0.0)
+    plant = Plant(m.PlantModel(p, NONE), servo_params(), theta0=0.0)
     s = plant.sample()
     assert s.theta_true == 0.0
     assert s.counts == angle_to_counts(0.47 * DEG, 2048) == 3
@@ -188,17 +188,17 @@ def test_angle_offset_applies_to_the_measured_angle_only():
 
 
 def test_plant_rejects_bad_inputs():
-    plant = Plant(m.PlantModel(T1, NONE), ServoParams())
+    plant = Plant(m.PlantModel(T1, NONE), servo_params())
     with pytest.raises(ValueError):
         plant.advance(float('nan'), 0.1)
     plant.advance(0.1, 0.1)
     with pytest.raises(ValueError):
         plant.advance(0.1, 0.05)
     with pytest.raises(ConfigError) as info:
-        Plant(m.PlantModel(T1, NONE), ServoParams(), integration_rate_hz=500.0)
+        Plant(m.PlantModel(T1, NONE), servo_params(), integration_rate_hz=500.0)
     assert info.value.param == 'integration_rate_hz'
     with pytest.raises(ConfigError) as info:
-        Plant(m.PlantModel(T1, NONE), ServoParams(), counts_per_rev=0)
+        Plant(m.PlantModel(T1, NONE), servo_params(), counts_per_rev=0)
     assert info.value.param == 'counts_per_rev'
 
 

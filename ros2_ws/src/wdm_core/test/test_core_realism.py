@@ -12,13 +12,13 @@ from wdm_core.errors import ConfigError
 from wdm_core.model import PlantModel
 from wdm_core.params import load_plant_params, load_test_model
 from wdm_core.plant import Plant, Realism
-from wdm_core.servo import ServoParams
+from wdm_core.servo import servo_params
 from wdm_core.sim_config import REALISM_DEFAULTS
 
 
 def _plant(**realism):
     model = PlantModel(load_plant_params('experiment'), load_test_model('delta_wing'))
-    return Plant(model, ServoParams(), theta0=math.radians(15.0), realism=Realism(**realism))
+    return Plant(model, servo_params(), theta0=math.radians(15.0), realism=Realism(**realism))
 
 
 def _run(plant, steps=2000, period=1 / 61.03):

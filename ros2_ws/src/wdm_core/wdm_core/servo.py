@@ -4,9 +4,24 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import Any, Mapping
 
 from wdm_core.errors import ConfigError
 from wdm_core.rk4 import rk4_step
+from wdm_core.schema import Param, check_value
+
+#: The servo's parameters (ROS names; the plant_sim node's, wdm_core.sim_config.SCHEMA): one declaration each,
+#: the defaults a model-airplane servo behind a pulse modulator, about 0.15 s per 60 deg (400 deg/s), +-45 deg
+#: travel, 20 ms lag.
+PARAMS: tuple[Param, ...] = (
+    Param('servo_rate_limit_deg_s', 400.0, 'servo rate limit', unit='deg/s', min=1.0, max=10000.0),
+    Param('servo_min_deg', -45.0, 'servo travel, lower limit', unit='deg', min=-90.0, max=90.0),
+    Param('servo_max_deg', 45.0, 'servo travel, upper limit', unit='deg', min=-90.0, max=90.0),
+    Param('servo_time_constant_s', 0.02, 'servo first-order lag (0 = none)', unit='s', min=0.0, max=1.0),
+)
+#: ServoParams field -> its parameter in :data:`PARAMS` (the names its ConfigErrors carry).
+_ROS_NAMES = {'rate_limit': 'servo_rate_limit_deg_s', 'min_angle': 'servo_min_deg', 'max_angle': 'servo_max_deg',
+              'time_constant': 'servo_time_constant_s'}
 
 
 @dataclass(frozen=True)
@@ -15,30 +30,38 @@ class ServoParams:
 
     rate_limit (rad/s, > 0): the largest |dphi/dt|; min_angle, max_angle (rad):
     travel; time_constant (s, >= 0): first-order lag of the position loop (0 =
-    none).  Defaults: a model-airplane servo behind a pulse modulator, about
-    0.15 s per 60 deg (400 deg/s), +-45 deg travel, 20 ms lag.
+    none).  No defaults here: they are those of :data:`PARAMS`, taken by :func:`servo_params`.
     """
 
-    rate_limit: float = math.radians(400.0)
-    min_angle: float = math.radians(-45.0)
-    max_angle: float = math.radians(45.0)
-    time_constant: float = 0.02
+    rate_limit: float
+    min_angle: float
+    max_angle: float
+    time_constant: float
 
     def validate(self) -> ServoParams:
-        """Raise ConfigError naming the first bad field; return self."""
+        """Raise ConfigError naming the ROS parameter (:data:`PARAMS`) of the first bad field; return self."""
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ConfigError(f'servo.{f.name}', f'must be a finite number, got {value!r}')
+                raise ConfigError(_ROS_NAMES[f.name], f'must be a finite number, got {value!r}')
         if self.rate_limit <= 0.0:
-            raise ConfigError('servo.rate_limit', f'must be > 0 (rad/s), got {self.rate_limit!r}')
+            raise ConfigError(_ROS_NAMES['rate_limit'], f'must be > 0 (rad/s), got {self.rate_limit!r}')
         if self.time_constant < 0.0:
-            raise ConfigError('servo.time_constant', f'must be >= 0 (s), got {self.time_constant!r}')
+            raise ConfigError(_ROS_NAMES['time_constant'], f'must be >= 0 (s), got {self.time_constant!r}')
         if not self.min_angle < self.max_angle:
-            raise ConfigError('servo.min_angle', 'must be below servo.max_angle')
+            raise ConfigError(_ROS_NAMES['min_angle'], 'must be below servo_max_deg')
         if max(abs(self.min_angle), abs(self.max_angle)) > math.pi / 2:
-            raise ConfigError('servo.max_angle', 'travel must stay within +-90 deg')
+            raise ConfigError(_ROS_NAMES['max_angle'], 'travel must stay within +-90 deg')
         return self
+
+
+def servo_params(values: Mapping[str, Any] | None = None) -> ServoParams:
+    """ServoParams (SI) from parameter values by their ROS names in :data:`PARAMS` (deg, deg/s, s at the
+    edge; a name left out takes its default), validated; ConfigError naming the parameter."""
+    values = values or {}
+    si = {p.field: p.to_si(check_value(p, values.get(p.name, p.default))) for p in PARAMS}
+    return ServoParams(rate_limit=si['servo_rate_limit'], min_angle=si['servo_min'], max_angle=si['servo_max'],
+                       time_constant=si['servo_time_constant_s']).validate()
 
 
 class Servo:

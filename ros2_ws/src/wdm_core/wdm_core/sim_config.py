@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, replace
 from typing import Any
 
+from wdm_core import servo as servo_model
 from wdm_core.encoder import count_size
 from wdm_core.errors import ConfigError
 from wdm_core.model import PlantModel, equilibrium_phi
@@ -40,10 +41,7 @@ PARAMS: tuple[Param, ...] = (
           "set's value", kind='float', unit='deg', min=-10.0, max=10.0),
     Param('stall_enabled', None, "NACA 0012 stall model (false = linear lift); unset = the parameter set's value",
           kind='bool'),
-    Param('servo_rate_limit_deg_s', 400.0, 'servo rate limit', unit='deg/s', min=1.0, max=10000.0),
-    Param('servo_min_deg', -45.0, 'servo travel, lower limit', unit='deg', min=-90.0, max=90.0),
-    Param('servo_max_deg', 45.0, 'servo travel, upper limit', unit='deg', min=-90.0, max=90.0),
-    Param('servo_time_constant_s', 0.02, 'servo first-order lag (0 = none)', unit='s', min=0.0, max=1.0),
+    *servo_model.PARAMS,
     Param('counts_per_rev', 2048, 'pitch encoder counts per revolution', unit='counts', min=1, max=1 << 30),
     Param('publish_rate_hz', 61.03, 'encoder publish rate in real-time mode', unit='Hz', min=0.1, max=10000.0),
     Param('integration_rate_hz', 1000.0, 'minimum RK4 sub-step rate (fixed-step RK4 at >= 1 kHz)', unit='Hz',
@@ -126,14 +124,7 @@ def plant_sim_config(values: Any) -> PlantSimConfig:
         ros_name = {'angle_offset': 'angle_offset_deg'}.get(exc.param, exc.param)
         raise ConfigError(ros_name, exc.message) from exc
     servo = ServoParams(rate_limit=s.servo_rate_limit, min_angle=s.servo_min, max_angle=s.servo_max,
-                        time_constant=s.servo_time_constant_s)
-    try:
-        servo.validate()
-    except ConfigError as exc:
-        ros_name = {'servo.rate_limit': 'servo_rate_limit_deg_s', 'servo.min_angle': 'servo_min_deg',
-                    'servo.max_angle': 'servo_max_deg',
-                    'servo.time_constant': 'servo_time_constant_s'}.get(exc.param, exc.param)
-        raise ConfigError(ros_name, exc.message) from exc
+                        time_constant=s.servo_time_constant_s).validate()   # ConfigErrors name servo_* params
     count_size(s.counts_per_rev)  # ConfigError('counts_per_rev', ...) unless a positive int
     realism = Realism(turbulence_rms=s.turbulence_rms, turbulence_bandwidth_hz=s.turbulence_bandwidth_hz,
                       encoder_jitter_counts=s.encoder_jitter_counts, seed=s.noise_seed).validate()

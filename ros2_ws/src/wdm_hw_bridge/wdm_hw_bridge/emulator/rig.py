@@ -8,14 +8,14 @@ Times in s since the emulator started, angles in rad.  The device count is
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional
 
 from wdm_core.encoder import nearest_count
 from wdm_core.model import PlantModel, equilibrium_theta
 from wdm_core.params import load_plant_params, load_test_model
 from wdm_core.plant import Plant
-from wdm_core.servo import ServoParams
+from wdm_core.servo import ServoParams, servo_params
 
 
 @dataclass(frozen=True)
@@ -28,7 +28,7 @@ class RigOptions:
     wing_counts_per_rev: int = 4096
     theta0: Optional[float] = None     # rad; None = rest angle at phi = 0 (servo at 0), else at rest there
                                        # with the servo at the trim incidence
-    servo: ServoParams = ServoParams()  # wdm_core's hobby-servo defaults (400 deg/s, +-45 deg, 20 ms lag)
+    servo: ServoParams = field(default_factory=servo_params)  # the plant_sim servo defaults (wdm_core/servo.py)
     integration_rate_hz: float = 1000.0
 
 
