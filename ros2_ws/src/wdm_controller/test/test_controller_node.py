@@ -92,9 +92,15 @@ def test_stale_hold_services_and_warm_start(ros_node, tmp_path):
         msg = EncoderReading(angle=math.radians(10.0), counts=57, counts_per_rev=2048)
         msg.header.stamp = node.get_clock().now().to_msg()
         pub.publish(msg)
+
+    def controlling():
+        return (cmds[-1].phi != pytest.approx(math.radians(3.0))
+                and dict(zip(labels, arrays[-1].data))['holding_safe'] == 0.0)
+    # at least 3 s, and on until the controller is seen in control: under load a gap in this loop's
+    # samples (the test process not scheduled) is a real stale hold, and resuming takes resume_samples
     n0 = len(cmds)
-    end = time.monotonic() + 3.0
-    while time.monotonic() < end:
+    t0 = time.monotonic()
+    while time.monotonic() < t0 + 20.0 and not (time.monotonic() > t0 + 3.0 and controlling()):
         feed()
         _spin_until(node, lambda: False, 0.016)
     assert len(cmds) > n0 + 20
