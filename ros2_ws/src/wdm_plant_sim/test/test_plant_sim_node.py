@@ -1,12 +1,10 @@
 """Integration tests: the installed plant_sim executable as a process, driven over DDS by rclpy.
 
-Domain id: $WDM_TEST_DOMAIN_ID if set, else a random one in 100..200 (scripts/test.sh sets it).
+The plant runs under the ``nodes`` supervisor (ros2_ws/src/conftest.py) on the test's private domain;
+the test's own rclpy context joins the same domain (``nodes.domain_id``).
 """
 
 import math
-import os
-import random
-import subprocess
 import time
 from pathlib import Path
 
@@ -21,20 +19,29 @@ from wdm_core import model
 from wdm_core.encoder import angle_to_counts, count_size
 from wdm_core.sim_config import build_plant, plant_sim_config
 from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
+from wdm_ros.supervisor import Proc, Supervisor, find_executable
 from wdm_ros.time import from_stamp, stamp_to_ns, to_stamp
 from wdm_ros.topics import CLOCK, ENCODER, WING_ANGLE, WING_CMD, rig_qos
 
-ROOT = Path(__file__).resolve().parents[4]
-EXE = ROOT / 'ros2_ws/install/wdm_plant_sim/lib/wdm_plant_sim/plant_sim'
-CONFIG = ROOT / 'ros2_ws/src/wdm_plant_sim/config/plant_sim.yaml'
+CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'plant_sim.yaml'
 DEG = math.pi / 180.0
-DOMAIN_ID = int(os.environ.get('WDM_TEST_DOMAIN_ID') or random.randint(100, 200))
-
-pytestmark = pytest.mark.skipif(not EXE.exists(), reason=f'{EXE} not built (colcon build)')
 
 
-def start_plant(tmp_path: Path, name: str, **params) -> tuple[subprocess.Popen, Path]:
-    args = [str(EXE), '--ros-args', '--params-file', str(CONFIG)]
+def _built() -> bool:
+    try:
+        find_executable('wdm_plant_sim', 'plant_sim')
+    except FileNotFoundError:
+        return False
+    return True
+
+
+pytestmark = pytest.mark.skipif(not _built(), reason='plant_sim not built (bash scripts/setup.sh)')
+
+
+def start_plant(nodes: Supervisor, name: str, expect_exit: bool = True, **params) -> Proc:
+    """plant_sim with its config file and ``params`` as ``-p`` overrides.  ``expect_exit``: it ends
+    by itself (max_sim_time_s, or a refused configuration), so its exit does not fail another wait."""
+    args = ['--ros-args', '--params-file', str(CONFIG)]
     for key, value in params.items():
         if isinstance(value, bool):
             text = str(value).lower()
@@ -43,20 +50,7 @@ def start_plant(tmp_path: Path, name: str, **params) -> tuple[subprocess.Popen, 
         else:
             text = repr(value) if isinstance(value, float) else str(value)
         args += ['-p', f'{key}:={text}']
-    log = tmp_path / f'{name}.log'
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID), PYTHONUNBUFFERED='1')
-    proc = subprocess.Popen(args, stdout=log.open('w'), stderr=subprocess.STDOUT, env=env)
-    return proc, log
-
-
-def stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    return nodes.start(name, 'wdm_plant_sim', 'plant_sim', args, expect_exit=expect_exit)
 
 
 def config_values(**params) -> dict:
@@ -68,9 +62,9 @@ def config_values(**params) -> dict:
 
 
 @pytest.fixture
-def ros_context():
+def ros_context(nodes):
     ctx = rclpy.context.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN_ID)
+    rclpy.init(context=ctx, domain_id=nodes.domain_id)
     yield ctx
     rclpy.shutdown(context=ctx)
 
@@ -137,9 +131,9 @@ def pick_phi(phi_deg: float, p, tm) -> float:
     raise AssertionError('no wing angle found')
 
 
-def test_real_time_settles_at_core_equilibrium_at_500_hz(tmp_path, ros_context):
+def test_real_time_settles_at_core_equilibrium_at_500_hz(nodes, ros_context):
     params = dict(publish_rate_hz=500.0, damping_scale=1.5, theta0_deg=8.0)
-    proc, log = start_plant(tmp_path, 'realtime', **params)
+    proc = start_plant(nodes, 'realtime', expect_exit=False, **params)
     probe = Probe(ros_context)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(probe)
@@ -147,7 +141,7 @@ def test_real_time_settles_at_core_equilibrium_at_500_hz(tmp_path, ros_context):
     p, tm = cfg.plant_model.p, cfg.plant_model.test_model
     try:
         spin_for(executor, 15.0, until=lambda: len(probe.encoder) > 10)
-        assert probe.encoder, f'no encoder samples; log:\n{log.read_text()}'
+        assert probe.encoder, f'no encoder samples; log:\n{proc.log.read_text()}'
         for phi_deg in (0.0, -4.0):
             phi = pick_phi(phi_deg, p, tm)
             # the servo has the command once /wdm/wing_angle shows it (discovery can lag)
@@ -186,13 +180,13 @@ def test_real_time_settles_at_core_equilibrium_at_500_hz(tmp_path, ros_context):
         settled_check(probe.encoder[start:], last_phi, p, tm)
         assert probe.wing[-1].phi == pytest.approx(last_phi, abs=1e-9)
     finally:
-        stop(proc)
+        nodes.stop(proc)
         executor.shutdown()
         probe.destroy_node()
-    assert 'rejected non-finite wing command' in log.read_text()
+    assert 'rejected non-finite wing command' in proc.log.read_text()
 
 
-def test_lockstep_clock_and_determinism(tmp_path, ros_context):
+def test_lockstep_clock_and_determinism(nodes, ros_context):
     params = dict(lockstep=True, max_sim_time_s=1.0, test_model='delta_wing', u_inf=18.4,
                   damping_scale=1.5)
     cfg = plant_sim_config(config_values(**params))
@@ -204,7 +198,7 @@ def test_lockstep_clock_and_determinism(tmp_path, ros_context):
         return 4.0 * DEG + 6.0 * DEG * math.sin(0.15 * k)
 
     def one_run(name: str, hold_first: int = 1):
-        proc, log = start_plant(tmp_path, name, **params)
+        proc = start_plant(nodes, name, **params)
         probe = Probe(ros_context)
         executor = SingleThreadedExecutor(context=ros_context)
         executor.add_node(probe)
@@ -223,13 +217,13 @@ def test_lockstep_clock_and_determinism(tmp_path, ros_context):
         try:
             spin_for(executor, 25.0, until=lambda: proc.poll() is not None)
             spin_for(executor, 0.2)
-            assert proc.wait(timeout=5) == 0, log.read_text()
+            assert nodes.wait_exit(proc, timeout=5) == 0, proc.log.read_text()
         finally:
-            stop(proc)
+            nodes.stop(proc)
             executor.shutdown()
             probe.destroy_node()
         clock_ns = sorted({stamp_to_ns(c.clock) for c in probe.clock})
-        assert 'rejected non-finite wing command' in log.read_text()
+        assert 'rejected non-finite wing command' in proc.log.read_text()
         return clock_ns, [answered[ns] for ns in sorted(answered)], copies
 
     clock_ns, samples, copies = one_run('lockstep1', hold_first=2)
@@ -253,27 +247,21 @@ def test_lockstep_clock_and_determinism(tmp_path, ros_context):
     assert [(m.counts, m.angle) for m in samples2] == [(m.counts, m.angle) for m in samples]
 
 
-def test_real_time_ends_at_max_sim_time(tmp_path):
-    proc, log = start_plant(tmp_path, 'rt_end', max_sim_time_s=0.5)
-    try:
-        rc = proc.wait(timeout=20)
-    finally:
-        stop(proc)
-    assert rc == 0, log.read_text()
-    assert 'max_sim_time_s reached' in log.read_text()
+def test_real_time_ends_at_max_sim_time(nodes):
+    proc = start_plant(nodes, 'rt_end', max_sim_time_s=0.5)
+    rc = nodes.wait_exit(proc, timeout=20)
+    assert rc == 0, proc.log.read_text()
+    assert 'max_sim_time_s reached' in proc.log.read_text()
 
 
 @pytest.mark.parametrize('param, value', [
     ('counts_per_rev', 0), ('test_model', 'x29'), ('inertia', -0.1), ('damping_scale', float('nan')),
     ('servo_min_deg', 60.0),
 ])
-def test_invalid_parameters_refuse_to_start(tmp_path, param, value):
-    proc, log = start_plant(tmp_path, f'bad_{param}', **{param: value})
-    try:
-        rc = proc.wait(timeout=20)
-    finally:
-        stop(proc)
-    text = log.read_text()
+def test_invalid_parameters_refuse_to_start(nodes, param, value):
+    proc = start_plant(nodes, f'bad_{param}', **{param: value})
+    rc = nodes.wait_exit(proc, timeout=20)
+    text = proc.log.read_text()
     assert rc == 2, text
     assert param in text and 'refusing to start' in text
 
@@ -284,14 +272,11 @@ def test_invalid_parameters_refuse_to_start(tmp_path, param, value):
     ({'plant_params': 'experiment', 'damping_scale': 1.0, 'stall_enabled': True},
      'damping_scale=1 angle_offset=0 deg stall=True'),
 ])
-def test_parameter_set_values_apply_unless_a_parameter_is_set(tmp_path, params, expected):
+def test_parameter_set_values_apply_unless_a_parameter_is_set(nodes, params, expected):
     # plant_sim.yaml leaves damping_scale, angle_offset_deg, stall_enabled unset: the set's values apply
     # (issue 13: experiment's 1.5 was replaced by a 1.0 nobody set); a set parameter replaces them.
-    proc, log = start_plant(tmp_path, 'set_values', max_sim_time_s=0.1, **params)
-    try:
-        rc = proc.wait(timeout=20)
-    finally:
-        stop(proc)
-    text = log.read_text()
+    proc = start_plant(nodes, 'set_values', max_sim_time_s=0.1, **params)
+    rc = nodes.wait_exit(proc, timeout=20)
+    text = proc.log.read_text()
     assert rc == 0, text
     assert expected in text, text
