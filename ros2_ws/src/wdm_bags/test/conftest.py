@@ -1,4 +1,9 @@
-"""Fixtures of the wdm_bags tests: a private DDS domain, the installed executables."""
+"""Fixtures of the wdm_bags tests: a private DDS domain, the installed executables.
+
+Node processes (the recorder, the subscribers of the player tests) run under the ``nodes``
+supervisor of ros2_ws/src/conftest.py; ``exe`` finds the one-shot command-line tools (recover,
+play, whatif) as ``ros2 run`` does, for subprocess.run.
+"""
 
 import os
 import random
@@ -31,11 +36,13 @@ def ros_env(domain_id):
 
 
 def installed(name: str) -> Path:
-    """The console script colcon installed for `ros2 run wdm_bags <name>`."""
-    path = WS / 'install' / 'wdm_bags' / 'lib' / 'wdm_bags' / name
-    if not path.exists():
-        pytest.skip(f'{path} not built (colcon build --packages-select wdm_bags)')
-    return path
+    """The console script of `ros2 run wdm_bags <name>`: ``<prefix>/lib/wdm_bags/<name>`` on
+    AMENT_PREFIX_PATH (wdm_ros.supervisor.find_executable); skips the test when it is not built."""
+    from wdm_ros.supervisor import find_executable
+    try:
+        return find_executable('wdm_bags', name)
+    except FileNotFoundError as exc:
+        pytest.skip(str(exc))
 
 
 @pytest.fixture(scope='session')
