@@ -14,26 +14,40 @@ rclpy = pytest.importorskip('rclpy')
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
+from wdm_ros.supervisor import Announced  # noqa: E402
+
 RIG_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
 
 
-def _start_recorder(exe, env, *args):
-    return subprocess.Popen([str(exe('record')), *map(str, args)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+def _start_recorder(nodes, name, *args):
+    """The recorder under the supervisor (log: ``<tmp_path>/logs/<name>.log``, stdout and stderr)."""
+    return nodes.start(name, 'wdm_bags', 'record', list(args))
 
 
-def _wait_matched(pub, proc, timeout=20.0):
+def _wait_matched(nodes, rec, pub, timeout=20.0):
+    """Until the recorder's subscription and ``pub`` have matched each other, from both ends: the
+    recorder's own /wdm/ready announcement counts ``pub`` (reader side), and ``pub`` counts the
+    recorder (writer side).  Then RELIABLE delivery loses nothing (wdm_ros/readiness.py)."""
     deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pub.get_subscription_count() > 0:
-            time.sleep(0.3)          # let the reliable reader settle
-            return
-        if proc.poll() is not None:
-            raise AssertionError(f'recorder exited: {proc.communicate()}')
+    nodes.wait_ready(rec, Announced({pub.topic_name: 1}), timeout)
+    while pub.get_subscription_count() == 0:
+        if rec.poll() is not None:
+            raise AssertionError(f'recorder exited: {rec.tail(30)}')
+        if time.monotonic() > deadline:
+            raise AssertionError('the recorder never subscribed')
         time.sleep(0.05)
-    raise AssertionError('the recorder never subscribed')
+
+
+@pytest.fixture
+def rclpy_context(nodes):
+    """An rclpy context on the supervisor's domain (the recorder's) for the test's own nodes."""
+    from rclpy.context import Context
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=nodes.domain_id)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
 
 
 def _graph_offer(q):
@@ -74,19 +88,18 @@ def _encoder_msgs(n):
 
 
 @pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
-def test_record_reads_back_the_same_bytes(tmp_path, exe, ros_env, rclpy_context, signum,
-                                          user_readers):
+def test_record_reads_back_the_same_bytes(tmp_path, nodes, rclpy_context, signum, user_readers):
     from wdm_msgs.msg import EncoderReading
     params = tmp_path / 'controller.yaml'
     params.write_text('adaptive_controller:\n  ros__parameters:\n    kp: 180.0\n')
     bag = tmp_path / 'bag'
-    proc = _start_recorder(exe, ros_env, '-o', bag, '/wdm/encoder', '--experiment', 'readback',
-                           '--test-model', 'delta_wing', '--params-file', params,
-                           '--meta', 'operator=test')
+    rec = _start_recorder(nodes, 'record', '-o', bag, '/wdm/encoder', '--experiment', 'readback',
+                          '--test-model', 'delta_wing', '--params-file', params,
+                          '--meta', 'operator=test')
     node = rclpy.create_node('bags_test_pub', context=rclpy_context)
     try:
         pub = node.create_publisher(EncoderReading, '/wdm/encoder', RIG_QOS)
-        _wait_matched(pub, proc)
+        _wait_matched(nodes, rec, pub)
         msgs = _encoder_msgs(300)
         t_start = time.time_ns()
         for m in msgs:
@@ -95,14 +108,13 @@ def test_record_reads_back_the_same_bytes(tmp_path, exe, ros_env, rclpy_context,
         time.sleep(0.5)
         offered = [_graph_offer(p.qos_profile)
                    for p in node.get_publishers_info_by_topic('/wdm/encoder')]
-        proc.send_signal(signum)
-        out, err = proc.communicate(timeout=20)
+        os.kill(rec.pid, signum)
+        code = nodes.wait_exit(rec, timeout=20)
     finally:
         node.destroy_node()
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, err
-    assert 'record: closed' in err
+    log = rec.log.read_text()
+    assert code == 0, log
+    assert 'record: closed' in log
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['version'] == 9 and meta['message_count'] == 300
     reader = bf.BagReader(bag)
@@ -128,15 +140,15 @@ def test_record_reads_back_the_same_bytes(tmp_path, exe, ros_env, rclpy_context,
     assert ('controller.yaml', params.read_bytes()) in reader.attachments
 
 
-def test_kill_9_then_recover_loses_at_most_about_a_second(tmp_path, exe, ros_env,
+def test_kill_9_then_recover_loses_at_most_about_a_second(tmp_path, exe, ros_env, nodes,
                                                           rclpy_context, user_readers):
     from wdm_msgs.msg import EncoderReading
     bag = tmp_path / 'killed'
-    proc = _start_recorder(exe, ros_env, '-o', bag, '/wdm/encoder')
+    rec = _start_recorder(nodes, 'record', '-o', bag, '/wdm/encoder')
     node = rclpy.create_node('bags_test_pub_kill', context=rclpy_context)
     try:
         pub = node.create_publisher(EncoderReading, '/wdm/encoder', RIG_QOS)
-        _wait_matched(pub, proc)
+        _wait_matched(nodes, rec, pub)
         msgs = _encoder_msgs(100_000)
         sent_at = []
         t0 = time.monotonic()
@@ -146,14 +158,12 @@ def test_kill_9_then_recover_loses_at_most_about_a_second(tmp_path, exe, ros_env
             sent_at.append(time.time_ns())
             i += 1
             time.sleep(0.005)
-        proc.send_signal(signal.SIGKILL)
+        os.kill(rec.pid, signal.SIGKILL)
         t_kill = time.time_ns()
-        proc.communicate(timeout=10)
+        code = nodes.wait_exit(rec, timeout=10)
     finally:
         node.destroy_node()
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == -signal.SIGKILL
+    assert code == -signal.SIGKILL
     assert not (bag / 'metadata.yaml').exists()
     res = subprocess.run([str(exe('recover')), str(bag)], env=ros_env, capture_output=True,
                          text=True, timeout=60)
@@ -195,31 +205,30 @@ def tiny_tmpfs(tmp_path):
 
 
 def test_full_disk_stops_with_a_clear_error_and_data_stays_readable(
-        tmp_path, tiny_tmpfs, exe, ros_env, rclpy_context):
+        tmp_path, tiny_tmpfs, exe, ros_env, nodes, rclpy_context):
     from std_msgs.msg import String
     bag = tiny_tmpfs / 'bag'
-    proc = _start_recorder(exe, ros_env, '-o', bag, '/big', '--compression', 'none',
-                           '--flush-period', '0.1')
+    rec = _start_recorder(nodes, 'record', '-o', bag, '/big', '--compression', 'none',
+                          '--flush-period', '0.1')
     node = rclpy.create_node('bags_test_pub_full', context=rclpy_context)
     sent = []
     try:
         pub = node.create_publisher(String, '/big', RIG_QOS)
-        _wait_matched(pub, proc)
+        _wait_matched(nodes, rec, pub)
         deadline = time.monotonic() + 15
         i = 0
-        while proc.poll() is None and time.monotonic() < deadline:
+        while rec.poll() is None and time.monotonic() < deadline:
             msg = String(data=f'{i:08d}' + 'x' * 2000)
             pub.publish(msg)
             sent.append(bytes(serialize_message(msg)))
             i += 1
             time.sleep(0.004)
-        out, err = proc.communicate(timeout=20)
+        code = nodes.wait_exit(rec, timeout=20)
     finally:
         node.destroy_node()
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 1, err
-    assert 'the disk is full' in err and 'recover' in err
+    log = rec.log.read_text()
+    assert code == 1, log
+    assert 'the disk is full' in log and 'recover' in log
     rescued = tmp_path / 'rescued'          # "after freeing space": recover elsewhere
     res = subprocess.run([str(exe('recover')), str(bag), '--output', str(rescued)],
                          env=ros_env, capture_output=True, text=True, timeout=60)
