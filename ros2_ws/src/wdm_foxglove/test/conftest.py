@@ -1,99 +1,98 @@
-"""Fixtures of the wdm_foxglove tests: a private DDS domain, real node processes, the bridge's URL."""
+"""Fixtures of the wdm_foxglove tests: real node processes under the ``nodes`` supervisor
+(ros2_ws/src/conftest.py), the bridge's URL from the kernel, an rclpy context on the same domain.
+
+The bridge is ready when its process has a listening TCP socket (``Listening``: read from
+/proc/<pid>/fd and /proc/<pid>/net/tcp{,6}, not from its log), so ``port:=0`` (any free port)
+is tested as users run it and no port has to be reserved by the test beforehand.
+"""
 
 import os
-import random
-import re
-import signal
-import subprocess
+import socket
 import sys
-import time
 from pathlib import Path
+from typing import List, Tuple
 
 import pytest
 
+from wdm_ros.supervisor import Readiness
+
 HERE = Path(__file__).resolve().parent
-WS = HERE.parents[2]
 sys.path.insert(0, str(HERE))   # ws_client.py, the independent Foxglove-protocol client
 
 
-def installed(pkg: str, exe: str) -> Path:
-    """The console script colcon installed for `ros2 run PKG EXE`."""
-    path = WS / 'install' / pkg / 'lib' / pkg / exe
-    if not path.exists():
-        pytest.skip(f'{path} not built (bash scripts/setup.sh)')
-    return path
+def _address(hex_addr: str) -> str:
+    """An address of /proc/net/tcp{,6} (32-bit words in host byte order, little-endian here) as text."""
+    raw = bytes.fromhex(hex_addr)
+    raw = b''.join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4))
+    return socket.inet_ntop(socket.AF_INET if len(raw) == 4 else socket.AF_INET6, raw)
 
 
-@pytest.fixture(scope='session')
-def domain_id() -> int:
-    value = os.environ.get('WDM_TEST_DOMAIN_ID')
-    return int(value) if value else random.randint(100, 200)
+def listening_tcp(pid: int) -> List[Tuple[str, int]]:
+    """(address, port) of every TCP socket in LISTEN state that the process ``pid`` holds open."""
+    inodes = set()
+    try:
+        fds = os.listdir(f'/proc/{pid}/fd')
+    except OSError:
+        return []
+    for fd in fds:
+        try:
+            link = os.readlink(f'/proc/{pid}/fd/{fd}')
+        except OSError:        # closed meanwhile
+            continue
+        if link.startswith('socket:['):
+            inodes.add(link[len('socket:['):-1])
+    found = []
+    for table in ('tcp', 'tcp6'):
+        try:
+            rows = Path(f'/proc/{pid}/net/{table}').read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for row in rows:
+            fields = row.split()
+            local, state, inode = fields[1], fields[3], fields[9]
+            if state == '0A' and inode in inodes:          # 0A = TCP_LISTEN
+                host, port = local.split(':')
+                found.append((_address(host), int(port, 16)))
+    return found
 
 
-@pytest.fixture(scope='session')
-def ros_env(domain_id):
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(domain_id)
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
+class Listening(Readiness):
+    """The process listens on exactly one TCP socket; ``address`` = (host, port) once it does."""
+
+    def __init__(self) -> None:
+        self.address = None
+
+    def check(self, sup, proc) -> str:
+        found = listening_tcp(proc.pid)
+        if len(found) > 1:
+            raise AssertionError(f'{proc.name} listens on {found}: which one is the WebSocket server?')
+        if not found:
+            return 'no listening TCP socket yet'
+        self.address = found[0]
+        return ''
 
 
 @pytest.fixture
-def rclpy_context(domain_id):
-    """An rclpy context on the private domain for the test's own node."""
-    rclpy = pytest.importorskip('rclpy')
-    from rclpy.context import Context
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
-
-
-class Procs:
-    """Node processes started by a test, each logging to a file; all stopped (SIGTERM, then kill)."""
-
-    def __init__(self, env, tmp_path):
-        self.env, self.tmp, self.procs = env, tmp_path, []
-
-    exe = staticmethod(installed)
-
-    def start(self, name, cmd):
-        log = self.tmp / f'{name}.log'
-        proc = subprocess.Popen([str(c) for c in cmd], env=self.env, stdout=log.open('w'),
-                                stderr=subprocess.STDOUT)
-        proc.log = log
-        self.procs.append(proc)
-        return proc
-
-    def bridge(self, name='bridge', *params):
-        """Start foxglove_bridge on a free port; return (process, ws URL) once it listens."""
+def start_bridge(nodes):
+    """start_bridge(name='bridge', *params) -> (Proc, ws URL): foxglove_bridge on any free port
+    (``port:=0``), returned once it listens; ``params`` are extra ``-p`` overrides."""
+    def start(name='bridge', *params):
         args = ['--ros-args', '-p', 'port:=0', '-p', 'discovery_period_s:=0.2']
         for p in params:
             args += ['-p', p]
-        proc = self.start(name, [installed('wdm_foxglove', 'foxglove_bridge'), *args])
-        end = time.monotonic() + 30
-        while time.monotonic() < end:
-            m = re.search(r'listening on (ws://[0-9.]+:\d+)', proc.log.read_text())
-            if m:
-                return proc, m.group(1)
-            assert proc.poll() is None, proc.log.read_text()
-            time.sleep(0.05)
-        raise AssertionError('bridge did not start: ' + proc.log.read_text())
-
-    def stop(self):
-        for proc in self.procs:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGTERM)
-        for proc in self.procs:
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        ready = Listening()
+        proc = nodes.start(name, 'wdm_foxglove', 'foxglove_bridge', args, ready=ready, timeout=30)
+        host, port = ready.address
+        return proc, f'ws://{f"[{host}]" if ":" in host else host}:{port}'
+    return start
 
 
 @pytest.fixture
-def procs(ros_env, tmp_path):
-    p = Procs(ros_env, tmp_path)
-    yield p
-    p.stop()
+def rclpy_context(nodes):
+    """An rclpy context on the supervisor's domain for the test's own node."""
+    rclpy = pytest.importorskip('rclpy')
+    from rclpy.context import Context
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=nodes.domain_id)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)

@@ -65,7 +65,7 @@ def _key(msg):
     return (msg.header.stamp.sec, msg.header.stamp.nanosec)
 
 
-async def _watch(url, direct, procs):
+async def _watch(url, direct, nodes):
     client = await FoxgloveClient.connect(url)
     client.idle = direct.spin
     try:
@@ -74,12 +74,11 @@ async def _watch(url, direct, procs):
         assert 'clientPublish' not in client.server_info['capabilities']
         assert 'services' not in client.server_info['capabilities']   # nor the controller's services
         # the bridge was started before the rig: its topics appear as they are discovered
-        plant = procs.start('plant_sim', [
-            procs.exe('wdm_plant_sim', 'plant_sim'), '--ros-args', '--params-file', PLANT_CFG,
-            '--params-file', EXP_CFG, '-p', 'lockstep:=false'])
-        ctl = procs.start('controller', [
-            procs.exe('wdm_controller', 'adaptive_controller'), '--ros-args', '--params-file',
-            CTL_CFG, '--params-file', EXP_CFG, '-p', 'trigger:=timer', '-p', 'use_sim_time:=false'])
+        plant = nodes.start('plant_sim', 'wdm_plant_sim', 'plant_sim', [
+            '--ros-args', '--params-file', PLANT_CFG, '--params-file', EXP_CFG, '-p', 'lockstep:=false'])
+        ctl = nodes.start('controller', 'wdm_controller', 'adaptive_controller', [
+            '--ros-args', '--params-file', CTL_CFG, '--params-file', EXP_CFG, '-p', 'trigger:=timer',
+            '-p', 'use_sim_time:=false'])
         t0 = time.monotonic()
         assert await client.pump(40, lambda: all(t in client.channels for t in WATCHED)), \
             (client.channels.keys(), ctl.log.read_text())
@@ -126,11 +125,11 @@ async def _watch(url, direct, procs):
         await client.close()
 
 
-def test_live_values_and_rate_over_websocket(procs, rclpy_context):
-    bridge, url = procs.bridge()   # the defaults: RELIABLE subscriptions, read-only
+def test_live_values_and_rate_over_websocket(nodes, start_bridge, rclpy_context):
+    bridge, url = start_bridge()   # the defaults: RELIABLE subscriptions, read-only
     direct = Direct(rclpy_context)
     try:
-        client = asyncio.run(_watch(url, direct, procs))
+        client = asyncio.run(_watch(url, direct, nodes))
         counts = {t: len(client.received[t]) for t in WATCHED}
         assert all(counts.values()), (counts, bridge.log.read_text())
         # let the direct subscriber catch up with the client
@@ -145,6 +144,7 @@ def test_live_values_and_rate_over_websocket(procs, rclpy_context):
         assert _bridge_subscriptions(direct.node) == []
     finally:
         direct.close()
+        nodes.stop_together(list(nodes.procs))   # bridge, plant and controller at once (no order needed)
     for topic in WATCHED:
         frames = client.received[topic]
         assert len(frames) > 150, f'{topic}: {len(frames)} messages in 5 s'

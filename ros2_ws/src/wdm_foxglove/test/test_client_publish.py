@@ -77,24 +77,26 @@ async def _attempt(url, listener, seconds=2.0):
         await client.close()
 
 
-def test_client_publish_refused_by_default_and_never_on_wing_cmd(procs, rclpy_context):
+def test_client_publish_refused_by_default_and_never_on_wing_cmd(nodes, start_bridge, rclpy_context):
     listener = Listener(rclpy_context)
     try:
         # default: read-only
-        bridge, url = procs.bridge('bridge_default')
+        bridge, url = start_bridge('bridge_default')
         assert url.startswith('ws://127.0.0.1:')   # bound to loopback by default
         client = asyncio.run(_attempt(url, listener))
         assert 'clientPublish' not in client.server_info['capabilities']
         assert listener.chatter == [] and listener.wing_cmd == []
         assert client.bridge_publishers_seen == [], bridge.log.read_text()
         assert listener.bridge_publishers() == [], bridge.log.read_text()
-        bridge.terminate()
-        bridge.wait(10)
+        nodes.stop(bridge)
         # opt-in: a harmless topic is published, /wdm/wing_cmd still refused with a reason
-        bridge, url = procs.bridge('bridge_publish', 'client_publish:=true')
+        bridge, url = start_bridge('bridge_publish', 'client_publish:=true')
         client = asyncio.run(_attempt(url, listener))
         assert 'clientPublish' in client.server_info['capabilities']
         assert listener.chatter, bridge.log.read_text()
+        # the node logged the port it chose (port 0 = any free port): the one the kernel shows it
+        # listening on (logged before its node spins, i.e. before it published the chatter above)
+        assert f'listening on {url} ' in bridge.log.read_text()
         assert all(m.data == 'from foxglove' for m in listener.chatter)
         assert 'dropped a malformed message' in bridge.log.read_text()
         assert listener.wing_cmd == []

@@ -1,8 +1,6 @@
 """The bridge's decisions without ROS: parameters, topic selection, client-publish refusals;
 and the node refusing an invalid configuration (exit 2, naming the parameter)."""
 
-import subprocess
-
 import pytest
 
 from wdm_core.errors import ConfigError
@@ -54,25 +52,27 @@ def test_client_publish_refusals():
 
 @pytest.mark.parametrize('override,named', [('address:=lab-pc', "'address'"),
                                             ('topic_regex:=(', "'topic_regex'")])
-def test_node_refuses_invalid_configuration(procs, ros_env, override, named):
-    exe = procs.exe('wdm_foxglove', 'foxglove_bridge')
-    proc = subprocess.run([str(exe), '--ros-args', '-p', override], env=ros_env, capture_output=True,
-                          text=True, timeout=60)
-    assert proc.returncode == 2, proc.stderr
-    assert named in proc.stderr
+def test_node_refuses_invalid_configuration(nodes, override, named):
+    proc = nodes.start('bridge', 'wdm_foxglove', 'foxglove_bridge', ['--ros-args', '-p', override],
+                       expect_exit=True)
+    code = nodes.wait_exit(proc, timeout=60)
+    log = proc.log.read_text()
+    assert code == 2, log
+    assert named in log
 
 
-def test_node_refuses_a_busy_port(procs, ros_env):
+def test_node_refuses_a_busy_port(nodes):
     import socket
     sock = socket.socket()
     sock.bind(('127.0.0.1', 0))
     sock.listen()
     port = sock.getsockname()[1]
-    exe = procs.exe('wdm_foxglove', 'foxglove_bridge')
     try:
-        proc = subprocess.run([str(exe), '--ros-args', '-p', f'port:={port}'], env=ros_env,
-                              capture_output=True, text=True, timeout=60)
+        proc = nodes.start('bridge', 'wdm_foxglove', 'foxglove_bridge', ['--ros-args', '-p', f'port:={port}'],
+                           expect_exit=True)
+        code = nodes.wait_exit(proc, timeout=60)
     finally:
         sock.close()
-    assert proc.returncode == 2, proc.stderr
-    assert "'port'" in proc.stderr and 'another port' in proc.stderr
+    log = proc.log.read_text()
+    assert code == 2, log
+    assert "'port'" in log and 'another port' in log
