@@ -1,9 +1,10 @@
-"""A subscriber process for the player tests: `listen.py TOPIC pkg/msg/Type COUNT TIMEOUT_S`.
+"""A subscriber process for the player tests: `listen.py TOPIC pkg/msg/Type COUNT TIMEOUT_S OUT`.
 
 Subscribes (reliable, volatile, depth 1000) and announces its side of the match on /wdm/ready
-(wdm_ros.readiness, as the project's nodes do, so the player waits for it exactly), prints
-'ready' once its subscription exists, then one line per message: the message's serialized bytes
-in hex (raw subscription), and exits after COUNT messages or TIMEOUT_S seconds.
+(wdm_ros.readiness, as the project's nodes do, so the player waits for it exactly, and the test's
+supervisor knows it is ready: wdm_ros.supervisor.Announced), then writes one line per message to
+the file OUT: the message's serialized bytes in hex (raw subscription), and exits after COUNT
+messages or TIMEOUT_S seconds.
 """
 
 import importlib
@@ -16,6 +17,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 def main() -> int:
     topic, msgtype, count, timeout = sys.argv[1], sys.argv[2], int(sys.argv[3]), float(sys.argv[4])
+    out = open(sys.argv[5], 'w')
     pkg, ns, name = msgtype.split('/')
     cls = getattr(importlib.import_module(f'{pkg}.{ns}'), name)
     rclpy.init()
@@ -27,7 +29,6 @@ def main() -> int:
                                    QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
                                    raw=True)
     Announcer(node, lambda: (sub,))
-    print('ready', flush=True)
     end = time.monotonic() + timeout
     shown = 0
     from rclpy.executors import ExternalShutdownException
@@ -35,10 +36,11 @@ def main() -> int:
         while len(got) < count and time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
             for data in got[shown:]:
-                print(data.hex(), flush=True)
+                print(data.hex(), file=out, flush=True)
             shown = len(got)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    out.close()
     node.destroy_node()
     rclpy.try_shutdown()
     return 0

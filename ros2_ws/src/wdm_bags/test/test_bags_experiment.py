@@ -6,12 +6,12 @@ delivering a bag from its first message to a subscriber process that was running
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
 from wdm_bags import bagfile as bf
+from wdm_ros.supervisor import Announced, find_executable
 
 WS = Path(__file__).resolve().parents[3]          # ros2_ws
 ROOT = WS.parent
@@ -20,9 +20,17 @@ TALKER = Path(os.environ.get('WDM_REFERENCE_BAGS', ROOT.parent / 'shared' / 'ref
 EXPERIMENT = ROOT / 'scripts' / 'experiment.sh'
 LISTEN = Path(__file__).resolve().parent / 'listen.py'
 
-pytestmark = pytest.mark.skipif(
-    not (WS / 'install' / 'wdm_plant_sim').is_dir() or not (WS / 'install' / 'wdm_bags').is_dir(),
-    reason='build the workspace first (scripts/setup.sh)')
+
+def _built() -> bool:
+    try:
+        find_executable('wdm_plant_sim', 'plant_sim')
+        find_executable('wdm_bags', 'record')
+    except FileNotFoundError:
+        return False
+    return True
+
+
+pytestmark = pytest.mark.skipif(not _built(), reason='build the workspace first (scripts/setup.sh)')
 
 
 def _experiment(out: Path, env, *args) -> Path:
@@ -63,9 +71,10 @@ def test_realtime_experiment_bag_reads_in_rosbags_and_mcap_ros2(realtime_bag, us
         assert counts[topic] > 50, topic
 
 
-def _listen(env, topic, msgtype, count, timeout=60.0):
-    return subprocess.Popen([sys.executable, str(LISTEN), topic, msgtype, str(count),
-                             str(timeout)], env=env, stdout=subprocess.PIPE, text=True)
+def _listen(nodes, name, topic, msgtype, count, out, timeout=60.0):
+    """listen.py under the supervisor (not yet waited for): it writes what it receives to ``out``."""
+    return nodes.start_cmd(name, [sys.executable, str(LISTEN), topic, msgtype, str(count),
+                                  str(timeout), str(out)], expect_exit=True)
 
 
 def _same(a: bytes, b: bytes) -> bool:
@@ -74,7 +83,7 @@ def _same(a: bytes, b: bytes) -> bool:
 
 
 @pytest.mark.skipif(not TALKER.is_dir(), reason='no reference bags')
-def test_player_delivers_from_first_message_to_running_subscribers(lockstep_bag, exe, ros_env):
+def test_player_delivers_from_first_message_to_running_subscribers(lockstep_bag, exe, nodes, tmp_path):
     """Subscriber processes up before `play` (plain play, no --wait-subscribers) get every
     message from the first: rosbag2's talker bag and the lockstep run's controller state."""
     cases = [(TALKER, '/topic', 'std_msgs/msg/String', []),
@@ -82,25 +91,23 @@ def test_player_delivers_from_first_message_to_running_subscribers(lockstep_bag,
               ['--rate', '10'])]
     expected = [[m.data for m in bf.BagReader(bag).messages([topic])]
                 for bag, topic, _t, _a in cases]
-    listeners = [_listen(ros_env, topic, msgtype, len(exp))
-                 for (_b, topic, msgtype, _a), exp in zip(cases, expected)]
-    try:
-        for proc in listeners:
-            assert proc.stdout.readline().strip() == 'ready'
-        time.sleep(1.0)       # the subscribers are up and announced before play starts
-        for bag, topic, _t, args in cases:
-            res = subprocess.run([str(exe('play')), str(bag), '--topics', topic, *args],
-                                 env=ros_env, capture_output=True, text=True, timeout=120)
-            assert res.returncode == 0, res.stderr
-            assert 'waiting at most 5.0 s for the subscribers in the graph to match' \
-                in res.stderr
-        outs = [proc.communicate(timeout=60)[0] for proc in listeners]
-    finally:
-        for proc in listeners:
-            if proc.poll() is None:
-                proc.kill()
-    for (bag, topic, _t, _a), exp, out in zip(cases, expected, outs):
-        got = [bytes.fromhex(line) for line in out.split()]
-        assert len(got) == len(exp), f'{bag}: {len(got)} of {len(exp)} on {topic}'
+    outs = [tmp_path / f'listen{i}.hex' for i in range(len(cases))]
+    listeners = [_listen(nodes, f'listen{i}', topic, msgtype, len(exp), out)
+                 for i, ((_b, topic, msgtype, _a), exp, out) in enumerate(zip(cases, expected, outs))]
+    for proc in listeners:     # each subscriber is up and has announced itself on /wdm/ready
+        nodes.wait_ready(proc, Announced(), timeout=60)
+    played = []
+    for bag, topic, _t, args in cases:
+        res = subprocess.run([str(exe('play')), str(bag), '--topics', topic, *args],
+                             env=nodes.env, capture_output=True, text=True, timeout=120)
+        assert res.returncode == 0, res.stderr
+        assert 'waiting at most 5.0 s for the subscribers in the graph to match' \
+            in res.stderr
+        played.append(res.stderr)
+    for proc in listeners:
+        assert nodes.wait_exit(proc, timeout=60) is not None, proc.tail()
+    for (bag, topic, _t, _a), exp, out, err in zip(cases, expected, outs, played):
+        got = [bytes.fromhex(line) for line in out.read_text().split()]
+        assert len(got) == len(exp), f'{bag}: {len(got)} of {len(exp)} on {topic}; play said:\n{err}'
         assert all(_same(a, b) for a, b in zip(got, exp)), topic
     assert len(expected[0]) == 10 and len(expected[1]) > 100
