@@ -11,15 +11,16 @@ import pytest
 
 from wdm_bags import bagfile as bf
 
-WS = Path(__file__).resolve().parents[3]
 pytest.importorskip('wdm_core.model')
 
 
 def _installed(pkg: str, exe: str) -> Path:
-    path = WS / 'install' / pkg / 'lib' / pkg / exe
-    if not path.exists():
-        pytest.skip(f'{pkg} {exe} is not built')
-    return path
+    """``<prefix>/lib/<pkg>/<exe>`` on AMENT_PREFIX_PATH (as ros2 run finds it); skips the test when not built."""
+    from wdm_ros.supervisor import find_executable
+    try:
+        return find_executable(pkg, exe)
+    except FileNotFoundError as exc:
+        pytest.skip(str(exc))
 
 
 def _fig4_bag(path: Path, duration: float) -> Path:

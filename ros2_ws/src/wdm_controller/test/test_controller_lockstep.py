@@ -13,7 +13,6 @@ for the controller and the bag recorder, the controller for the plant and the ba
 import math
 import os
 import random
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -21,13 +20,9 @@ from pathlib import Path
 import pytest
 
 from wdm_core import batch
-from wdm_ros.supervisor import Supervisor
+from wdm_ros.supervisor import Supervisor, find_executable
 
 ROOT = Path(__file__).resolve().parents[4]
-INSTALL = ROOT / 'ros2_ws' / 'install'
-CTL_EXE = INSTALL / 'wdm_controller' / 'lib' / 'wdm_controller' / 'adaptive_controller'
-PLANT_EXE = INSTALL / 'wdm_plant_sim' / 'lib' / 'wdm_plant_sim' / 'plant_sim'
-BAG_EXE = INSTALL / 'wdm_bags' / 'lib' / 'wdm_bags' / 'record'
 CFG = ROOT / 'ros2_ws' / 'src' / 'wdm_controller' / 'config'
 PLANT_CFG = ROOT / 'ros2_ws' / 'src' / 'wdm_plant_sim' / 'config' / 'plant_sim.yaml'
 EXP = ROOT / 'ros2_ws' / 'src' / 'wdm_experiments' / 'config' / 'delta_adaptive.yaml'
@@ -38,8 +33,20 @@ LOAD_RUNS = 10
 LOAD_DURATION = 2.0        # s of sim time per loaded run (123 steps): the start-up is what is tested
 RATE_HZ = 61.03
 
-pytestmark = pytest.mark.skipif(not (CTL_EXE.exists() and PLANT_EXE.exists() and BAG_EXE.exists()),
-                                reason='build wdm_controller, wdm_plant_sim and wdm_bags first (scripts/setup.sh)')
+NODES = (('wdm_controller', 'adaptive_controller'), ('wdm_plant_sim', 'plant_sim'), ('wdm_bags', 'record'))
+
+
+def _built() -> bool:
+    try:
+        for package, executable in NODES:
+            find_executable(package, executable)       # on AMENT_PREFIX_PATH, where ros2 run looks
+    except FileNotFoundError:
+        return False
+    return True
+
+
+pytestmark = pytest.mark.skipif(not _built(), reason='build wdm_controller, wdm_plant_sim and wdm_bags first '
+                                '(scripts/setup.sh)')
 
 
 def _env():
@@ -247,9 +254,11 @@ def test_ten_lockstep_runs_under_load_record_every_step(tmp_path, cpu_load):
     print('\n'.join(report), file=sys.stderr)
 
 
-@pytest.mark.parametrize('exe', [PLANT_EXE, CTL_EXE], ids=['plant_sim', 'adaptive_controller'])
-def test_a_malformed_ready_wait_for_refuses_to_start(exe):
-    proc = subprocess.run([str(exe), '--ros-args', '-p', 'lockstep:=true', '-p', 'ready_wait_for:=adaptive-controller'],
-                          env=_env(), capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2, proc.stdout + proc.stderr
-    assert "invalid parameter 'ready_wait_for'" in proc.stderr and 'not a ROS node name' in proc.stderr
+@pytest.mark.parametrize('package, executable', NODES[1::-1], ids=['plant_sim', 'adaptive_controller'])
+def test_a_malformed_ready_wait_for_refuses_to_start(package, executable, nodes):
+    proc = nodes.start('node', package, executable,
+                       ['--ros-args', '-p', 'lockstep:=true', '-p', 'ready_wait_for:=adaptive-controller'],
+                       expect_exit=True)
+    assert nodes.wait_exit(proc, timeout=60) == 2, proc.tail(30)
+    log = proc.log.read_text()
+    assert "invalid parameter 'ready_wait_for'" in log and 'not a ROS node name' in log
