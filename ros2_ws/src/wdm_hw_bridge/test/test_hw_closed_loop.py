@@ -2,7 +2,12 @@
 delta wing) -> hw_bridge -> adaptive_controller (timer trigger, delta_adaptive) -> hw_bridge ->
 emulated rig, for one maneuver of the paper (16.7 s).  The tracking error through the bridge is
 compared with the headless lockstep batch run of the same experiment (wdm_core.batch).  The processes
-are started and stopped by the ``nodes`` fixture (wdm_ros.supervisor)."""
+are started and stopped by the ``nodes`` fixture (wdm_ros.supervisor).
+
+Where SCHED_FIFO is permitted, the rig runs as in test_hw_fault_resume.py: the emulated hardware ahead of the
+host (``--priority high``), the bridge and the controller at SCHED_FIFO 15 and 10 (the supervisor's
+``realtime_priority``), as a rig computer shared with other work runs them; otherwise at normal priority,
+where a loaded host can starve the 61 Hz loop (the run is then repeated once, see ``disturbed``)."""
 
 import math
 import time
@@ -17,7 +22,7 @@ from rclpy.executors import SingleThreadedExecutor
 from wdm_msgs.msg import ControllerState
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
-from wdm_ros.supervisor import Announced, InGraph, find_executable
+from wdm_ros.supervisor import Announced, InGraph, find_executable, realtime_permitted
 
 PERIOD = 16.7          # s, one maneuver
 WINDOW = (4.0, PERIOD)  # s of controller time: after the initial hold's transient
@@ -47,6 +52,7 @@ def batch_reference():
 
 
 STALE_S = 0.5    # the bridge's encoder_stale_s here (the Python emulator can stall on this shared machine)
+REALTIME = realtime_permitted()
 
 
 def run_loop(nodes, root):
@@ -71,15 +77,18 @@ def run_loop(nodes, root):
     procs = []
     try:
         emu, info = start_emulator(nodes, 'serial', root, ['--plant', 'experiment', '--test-model', 'delta_wing',
-                                                           '--theta0-deg', '15.0'], name=f'{tag}_emulator')
+                                                           '--theta0-deg', '15.0',
+                                                           *(['--priority', 'high'] if REALTIME else [])],
+                                   name=f'{tag}_emulator')
         procs.append(emu)
         procs.append(nodes.start(f'{tag}_bridge', 'wdm_hw_bridge', 'hw_bridge',
                                  ['--ros-args', '-p', f'serial_port:={info["serial_port"]}',
                                   '-p', f'encoder_stale_s:={STALE_S}', '-p', 'link_timeout_s:=1.0'],
-                                 ready=InGraph('hw_bridge')))
+                                 ready=InGraph('hw_bridge'), realtime_priority=15 if REALTIME else None))
         procs.append(nodes.start(f'{tag}_controller', 'wdm_controller', 'adaptive_controller',
                                  ['--ros-args', '--params-file', CONFIGS[1], '--params-file', CONFIGS[2],
-                                  '-p', 'trigger:=timer', '-p', 'use_sim_time:=false'], ready=Announced()))
+                                  '-p', 'trigger:=timer', '-p', 'use_sim_time:=false'], ready=Announced(),
+                                 realtime_priority=10 if REALTIME else None))
         req = ChangeState.Request()
         req.transition.id = Transition.TRANSITION_CONFIGURE
         assert call(ChangeState, 'change_state', req).success
