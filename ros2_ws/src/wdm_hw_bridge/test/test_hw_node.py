@@ -24,6 +24,7 @@ from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
 from wdm_msgs.srv import SetZero
 from wdm_ros import topics
 from wdm_ros.supervisor import InGraph
+from wdm_ros.time import stamp_to_ns
 
 DEG = math.pi / 180.0
 NEUTRAL = 1500.0
@@ -44,7 +45,8 @@ class Probe:
     def __init__(self, ctx):
         self.node = rclpy.create_node('hw_probe', context=ctx)
         self.enc, self.diag, self.wing = [], [], []
-        self.node.create_subscription(EncoderReading, topics.ENCODER, lambda m: self.enc.append(m), topics.rig_qos())
+        self.enc_after_ns = 0            # encoder readings stamped before this (system clock ns) are dropped
+        self.node.create_subscription(EncoderReading, topics.ENCODER, self._on_enc, topics.rig_qos())
         self.node.create_subscription(WingAngle, topics.WING_ANGLE, lambda m: self.wing.append(m), topics.rig_qos())
         self.node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: self.diag.append(m), 10)
         self.cmd_pub = self.node.create_publisher(WingCommand, topics.WING_CMD, topics.rig_qos())
@@ -54,15 +56,27 @@ class Probe:
         self.ex = SingleThreadedExecutor(context=ctx)
         self.ex.add_node(self.node)
 
+    def _on_enc(self, msg):
+        if stamp_to_ns(msg.header.stamp) >= self.enc_after_ns:
+            self.enc.append(msg)
+
+    def clear_enc(self):
+        """Forget the readings so far, and any still on their way (a loaded host delivers them late): from
+        now on only readings stamped (sampled) after this call."""
+        self.enc_after_ns = time.time_ns()
+        self.enc.clear()
+
     def spin(self, seconds, phi=None, rate=61.0):
+        """Spin ``seconds``; with ``phi`` (rad, or a function of the monotonic time), publish commands at
+        ``rate`` Hz on a fixed schedule: a late wake-up (a loaded host) is made up, not a lower rate."""
         t_end = time.monotonic() + seconds
-        next_cmd = 0.0
+        next_cmd = time.monotonic()
         while time.monotonic() < t_end:
-            if phi is not None and time.monotonic() >= next_cmd:
+            while phi is not None and time.monotonic() >= next_cmd:
                 msg = WingCommand(phi=phi(time.monotonic()) if callable(phi) else phi)
                 msg.header.stamp = self.node.get_clock().now().to_msg()
                 self.cmd_pub.publish(msg)
-                next_cmd = time.monotonic() + 1.0 / rate
+                next_cmd += 1.0 / rate
             self.ex.spin_once(timeout_sec=0.002)
 
     def until(self, pred, timeout, phi=None):
@@ -144,7 +158,7 @@ def test_lifecycle_watchdog_estop_and_release(rig, nodes):
     incl = float(open(info['inclinometer']).read())
     res = probe.call('set_zero', SetZero.Request(reference_angle=incl * DEG))
     assert res.success, res.message
-    probe.enc.clear()
+    probe.clear_enc()
     probe.spin(0.2)
     assert probe.enc[-1].angle == pytest.approx(incl * DEG, abs=0.3 * DEG)
     assert probe.enc[-1].counts_per_rev == 2048
@@ -181,13 +195,13 @@ def test_lifecycle_watchdog_estop_and_release(rig, nodes):
     assert probe.transition(Transition.TRANSITION_DEACTIVATE)
     assert read_state(info)['pulse_us'] in (NEUTRAL, None)
     assert probe.until(lambda: read_state(info).get('pulse_us') is None, 2.0)
-    probe.enc.clear()
+    probe.clear_enc()
     probe.spin(0.3)
     assert len(probe.enc) > 20
     # cleanup closes the port (an e-stop latched now survives it); shutdown finalizes; SIGINT ends cleanly
     assert probe.call('e_stop', Trigger.Request()).success
     assert probe.transition(Transition.TRANSITION_CLEANUP)
-    probe.enc.clear()
+    probe.clear_enc()
     probe.spin(0.3)
     assert probe.enc == [] and probe.state() == 'unconfigured'
     # configure again (the port reopens), then shut down from inactive
@@ -198,7 +212,7 @@ def test_lifecycle_watchdog_estop_and_release(rig, nodes):
     assert probe.until(lambda: probe.diag_value('hw_bridge: servo', 'estop_latched') == 'True', 3.0)
     assert probe.transition(Transition.TRANSITION_INACTIVE_SHUTDOWN)
     assert probe.state() == 'finalized'
-    probe.enc.clear()
+    probe.clear_enc()
     probe.spin(0.3)
     assert probe.enc == []
     assert nodes.stop(bridge) == 0
@@ -220,7 +234,7 @@ def test_require_zero_and_encoder_fault_from_ros(rig):
     request_fault(info, 'disconnect 0.6')
     assert probe.until(lambda: probe.diag_value('hw_bridge: encoder', 'fault') not in (None, ''), 4.0,
                        phi=-10 * DEG)
-    probe.enc.clear()
+    probe.clear_enc()
     probe.spin(1.5, phi=-10 * DEG)                          # reconnected by now, still latched
     assert probe.enc and all(m.fault for m in probe.enc)   # published, marked fault
     assert read_state(info)['pulse_us'] == NEUTRAL
@@ -260,7 +274,7 @@ def test_sysfs_frozen_encoder_and_sigint_release(rig, nodes):
     assert read_state(info)['phi_deg'] == pytest.approx(5.0, abs=1.0)
     request_fault(info, 'freeze 0')
     assert probe.until(lambda: 'frozen' in (probe.diag_value('hw_bridge: encoder', 'fault') or ''), 5.0, phi=wave)
-    probe.enc.clear()
+    probe.clear_enc()
     probe.spin(0.4, phi=wave)
     assert probe.enc and all(m.fault for m in probe.enc) and duty() == 1500000
     request_fault(info, 'clear')
