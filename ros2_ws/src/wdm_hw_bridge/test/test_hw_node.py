@@ -103,8 +103,12 @@ class Probe:
         req.transition.id = tid
         return self.call('change_state', req).success
 
-    def diag_value(self, status_name, key):
+    def diag_value(self, status_name, key, after_ns=0):
+        """The newest received value of ``key`` in status ``status_name``, from a report stamped at or after
+        ``after_ns`` (system clock ns; a loaded host delivers older reports late), or None."""
         for arr in reversed(self.diag):
+            if stamp_to_ns(arr.header.stamp) < after_ns:
+                continue
             for s in arr.status:
                 if s.name == status_name:
                     for kv in s.values:
@@ -186,11 +190,14 @@ def test_lifecycle_watchdog_estop_and_release(rig, nodes):
     assert res.success, res.message
     assert probe.until(lambda: read_state(info).get('pulse_us') == round(pulse_of(15 * DEG)), 3.0,
                        phi=15 * DEG)
-    # diagnostics carry rates and counts
+    # diagnostics carry rates and counts: a report whose window (1 s, diagnostics_rate_hz) lies in these commands
+    fresh = time.time_ns() + 1_000_000_000
     probe.spin(1.2, phi=15 * DEG)
-    assert 150.0 < float(probe.diag_value('hw_bridge: encoder', 'rate_hz')) < 300.0
-    assert 40.0 < float(probe.diag_value('hw_bridge: servo', 'command_rate_hz')) < 70.0
-    assert probe.diag_value('hw_bridge: encoder', 'frame_errors') == '0'
+    assert probe.until(lambda: probe.diag_value('hw_bridge: servo', 'command_rate_hz', fresh) is not None, 5.0,
+                       phi=15 * DEG)
+    assert 150.0 < float(probe.diag_value('hw_bridge: encoder', 'rate_hz', fresh)) < 300.0
+    assert 40.0 < float(probe.diag_value('hw_bridge: servo', 'command_rate_hz', fresh)) < 70.0
+    assert probe.diag_value('hw_bridge: encoder', 'frame_errors', fresh) == '0'
     # deactivate: to safe, then the pulses stop; the encoder keeps publishing
     assert probe.transition(Transition.TRANSITION_DEACTIVATE)
     assert read_state(info)['pulse_us'] in (NEUTRAL, None)
