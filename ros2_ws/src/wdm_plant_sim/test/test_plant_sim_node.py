@@ -7,6 +7,7 @@ the test's own rclpy context joins the same domain (``nodes.domain_id``).
 import math
 import time
 from pathlib import Path
+from typing import Optional
 
 import pytest
 import rclpy
@@ -19,11 +20,12 @@ from wdm_core import model
 from wdm_core.encoder import angle_to_counts, count_size
 from wdm_core.sim_config import build_plant, plant_sim_config
 from wdm_msgs.msg import EncoderReading, WingAngle, WingCommand
-from wdm_ros.supervisor import Proc, Supervisor, find_executable
+from wdm_ros.supervisor import Proc, Supervisor, find_executable, realtime_permitted
 from wdm_ros.time import from_stamp, stamp_to_ns, to_stamp
 from wdm_ros.topics import CLOCK, ENCODER, WING_ANGLE, WING_CMD, rig_qos
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'plant_sim.yaml'
+RT_PRIORITY = 20      # SCHED_FIFO priority of the real-time plant (test_real_time_settles_...)
 DEG = math.pi / 180.0
 
 
@@ -38,9 +40,11 @@ def _built() -> bool:
 pytestmark = pytest.mark.skipif(not _built(), reason='plant_sim not built (bash scripts/setup.sh)')
 
 
-def start_plant(nodes: Supervisor, name: str, expect_exit: bool = True, **params) -> Proc:
+def start_plant(nodes: Supervisor, name: str, expect_exit: bool = True, realtime_priority: Optional[int] = None,
+                **params) -> Proc:
     """plant_sim with its config file and ``params`` as ``-p`` overrides.  ``expect_exit``: it ends
-    by itself (max_sim_time_s, or a refused configuration), so its exit does not fail another wait."""
+    by itself (max_sim_time_s, or a refused configuration), so its exit does not fail another wait;
+    ``realtime_priority``: SCHED_FIFO priority of the process (None = normal scheduling)."""
     args = ['--ros-args', '--params-file', str(CONFIG)]
     for key, value in params.items():
         if isinstance(value, bool):
@@ -50,7 +54,8 @@ def start_plant(nodes: Supervisor, name: str, expect_exit: bool = True, **params
         else:
             text = repr(value) if isinstance(value, float) else str(value)
         args += ['-p', f'{key}:={text}']
-    return nodes.start(name, 'wdm_plant_sim', 'plant_sim', args, expect_exit=expect_exit)
+    return nodes.start(name, 'wdm_plant_sim', 'plant_sim', args, expect_exit=expect_exit,
+                       realtime_priority=realtime_priority)
 
 
 def config_values(**params) -> dict:
@@ -133,7 +138,11 @@ def pick_phi(phi_deg: float, p, tm) -> float:
 
 def test_real_time_settles_at_core_equilibrium_at_500_hz(nodes, ros_context):
     params = dict(publish_rate_hz=500.0, damping_scale=1.5, theta0_deg=8.0)
-    proc = start_plant(nodes, 'realtime', expect_exit=False, **params)
+    # A real-time simulator on a shared host runs as a rig's real-time process does, at SCHED_FIFO where
+    # permitted.  Measured beside five CPU-bound processes: at normal priority its clock fell behind the wall
+    # (13.5 s of wall time for 11.6 s of stamps); at SCHED_FIFO it kept real time.  Beside two, both pass.
+    proc = start_plant(nodes, 'realtime', expect_exit=False,
+                       realtime_priority=RT_PRIORITY if realtime_permitted(RT_PRIORITY) else None, **params)
     probe = Probe(ros_context)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(probe)
