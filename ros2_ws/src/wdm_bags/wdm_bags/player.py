@@ -111,15 +111,18 @@ def wait_for_discovered(node, pubs, timeout: float, stop, quiet_s: float = 1.5,
 
 
 def _unannounced(node, topic: str, announced) -> bool:
-    """True while a subscriber node of ``topic`` that announces on /wdm/ready has not yet
-    matched, on its own (reader) side, every publisher of the topic the graph shows."""
+    """True while a subscriber node of ``topic`` that announces on /wdm/ready has not yet matched, on its own
+    (reader) side, every publisher of the topic the graph shows, or while its subscription is not yet in this
+    node's graph at all (its announcement, latched, can arrive before discovery shows its endpoints: the
+    publisher could not have matched it yet)."""
     if announced is None:
         return False
     table = announced()
     need = node.count_publishers(topic)
-    for info in node.get_subscriptions_info_by_topic(topic):
-        got = table.get(info.node_name, {}).get(topic)
-        if got is not None and got < need:
+    subscribers = {info.node_name for info in node.get_subscriptions_info_by_topic(topic)}
+    for name, matched in table.items():
+        got = matched.get(topic)
+        if got is not None and (name not in subscribers or got < need):
             return True
     return False
 
