@@ -219,8 +219,10 @@ def test_lockstep_clock_and_determinism(nodes, ros_context):
             k = round(ns * 1e-9 / period)
             answered.setdefault(ns, msg)
             copies[ns] = copies.get(ns, 0) + 1
-            if k == 0 and copies[ns] < hold_first:
-                return    # let the plant re-publish sample 0 (every 0.5 s until a command)
+            if k == 0 and (copies[ns] < hold_first or not any(stamp_to_ns(c.clock) == 0 for c in probe.clock)):
+                # let the plant re-publish /clock 0 and sample 0 (every 0.5 s until a command): the probe's
+                # /clock subscription can match after its encoder one, and /clock 0 is asserted below
+                return
             probe.command(schedule(k), stamp=msg.header.stamp)
         probe.on_sample = respond
         try:
