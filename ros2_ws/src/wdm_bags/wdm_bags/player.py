@@ -62,13 +62,15 @@ def wait_for_discovered(node, pubs, timeout: float, stop, quiet_s: float = 1.5,
     """Wait until every publisher has matched each QoS-compatible subscription the graph
     shows on its topic (the subscribers already running when play starts).
 
-    Returns once another node has been discovered, all are matched (the publisher's side), no
+    Returns once a QoS-compatible subscription on one of the topics has been discovered (another node
+    alone is not enough: the graph may show an unrelated node before the subscribers), all are matched
+    (the publisher's side), no
     new node or subscription has appeared for ``quiet_s`` s (the running participants are
     still being discovered), every subscriber node that announces on /wdm/ready
     (``announced()``: node name -> {topic: matched publishers}, wdm_ros.readiness) reports
     the topic's publishers matched on its side too, and the last match is ``settle_s`` s old
     (the subscriber's side of the match for nodes that do not announce, which the publisher
-    cannot observe); or after ``timeout`` s (so an empty graph costs the full timeout).
+    cannot observe); or after ``timeout`` s (so a graph without a subscriber on the topics costs the full timeout).
     ``spin(seconds)`` services the node's subscriptions while waiting (else it sleeps).
     Returns (subscriptions seen, topics still unmatched).
     """
@@ -101,7 +103,7 @@ def wait_for_discovered(node, pubs, timeout: float, stop, quiet_s: float = 1.5,
             previous = state
         if stop['flag'] or now - t0 >= timeout:
             return total, pending
-        if nodes and not pending and now - last_change >= quiet_s and \
+        if total and not pending and now - last_change >= quiet_s and \
                 now - last_match >= settle_s:
             return total, pending
         if spin is not None:
