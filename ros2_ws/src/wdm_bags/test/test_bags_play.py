@@ -73,6 +73,23 @@ def _timing(path: Path):
     return t, w
 
 
+def test_player_without_subscribers_waits_the_whole_match_timeout(tmp_path, exe, ros_env, rclpy_context):
+    """An unrelated node in the graph does not end the wait for subscribers (wdm_bags/README.md, Playing):
+    only a subscription on one of the bag's topics does, so here play waits all of --match-timeout."""
+    import re
+
+    import rclpy
+    other = rclpy.create_node('unrelated_node', context=rclpy_context)
+    try:
+        res = _play(exe, ros_env, _make_bag(tmp_path / 'nobody'), '--match-timeout', '1.5', '--discovery', '0.2',
+                    '--delay', '0', '--rate', '20')
+    finally:
+        other.destroy_node()
+    assert res.returncode == 0, res.stderr
+    waited = float(re.search(r'0 subscriber\(s\) matched; waited ([\d.]+) s', res.stderr).group(1))
+    assert waited >= 1.5, res.stderr
+
+
 def test_player_timing_and_delivery(tmp_path, exe, ros_env, rclpy_context):
     from wdm_msgs.msg import EncoderReading, WingAngle
     bag = _make_bag(tmp_path / 'timing')
